@@ -12,8 +12,10 @@ Choices (paper is silent):
   Agnostic NMS keeps one box per slot, so a gear that looks like its twin yields *one* detection
   whose class distribution carries the doubt, not two boxes.
 * With ``jit`` the fused network is traced and frozen once per input shape (TorchScript) after
-  ``jit_after`` eager calls of that shape; outputs match eager execution to float precision, CPU
-  time per frame drops by about a third, and one-off calls never pay for a trace.
+  ``jit_after`` eager calls of that shape; outputs match eager execution to float precision and
+  one-off calls never pay for a trace. Frozen only, not ``optimize_for_inference``: with torch
+  2.14 on CPU its MKL-DNN conversion made a 480x360 frame slightly *slower* than eager (paired
+  ratio 1.02-1.05), while the frozen trace takes 0.83-0.85 of eager time.
 * ``confidence`` is the largest per-class sigmoid (the detector's own score), ``class_probs`` is the
   softmax of the slot's class logits (a normalised distribution over all classes),
   ``identity_margin`` = top-1 minus top-2 of that distribution and ``presence_energy`` =
@@ -48,7 +50,7 @@ class DetectorConfig(BaseModel):
     nms_iou: float = Field(default=0.7, gt=0.0, le=1.0)
     max_det: int = Field(default=50, ge=1, le=1000)
     threads: int | None = Field(default=None, ge=1)  # torch intra-op threads; None keeps torch's choice
-    jit: bool = True  # trace + freeze per input shape: ~1/3 less CPU time than eager, same outputs
+    jit: bool = True  # trace + freeze per input shape: ~15% less CPU time than eager, same outputs
     jit_after: int = Field(default=3, ge=0)  # eager calls of a shape before tracing it (short runs skip it)
 
 
@@ -141,7 +143,7 @@ class Detector:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 traced = torch.jit.trace(_Wrap().eval(), x, check_trace=False)
-                fn = torch.jit.optimize_for_inference(torch.jit.freeze(traced))
+                fn = torch.jit.freeze(traced)  # not optimize_for_inference: its MKL-DNN layout is slower here
             self._traced[key] = fn
         return fn(x)
 
