@@ -183,7 +183,7 @@ def extract_records(
             "roles": list(res.revealed_roles), "frames": len(frames), "retention": round(motion.retention, 3),
             "d_azimuth_deg": None if daz is None else round(math.degrees(daz), 1),
             "d_elevation_deg": None if delv is None else round(math.degrees(delv), 1),
-            "previous": previous, "occlusion_drop": round(occ_drop, 3),
+            "previous": previous, "resolved_to": res.resolved_to, "occlusion_drop": round(occ_drop, 3),
             "occlusion_after": round(res.after.occlusion or 0.0, 3),
         })  # fmt: skip
         n = len(res.revealed_roles)

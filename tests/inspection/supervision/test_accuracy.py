@@ -21,10 +21,11 @@ def test_confusion_precision_and_recall() -> None:
     assert math.isnan(gate_accuracy([]).precision)
 
 
-def test_evaluate_supervision_command(tmp_path: Path) -> None:
+def _orbit_corpus(folder: Path, session: str = "seek_1") -> None:
+    """A one-trace corpus: an orbit that reveals two roles, and the simulator truth beside it."""
     roles = load_kb(shipped_task("gearbox")).claim("small_gear_inserted").roles()
     frames = orbit_episode(roles, ["identity_disambiguation", "insertion"])
-    write_trace(tmp_path / "traces", "seek_1", frames)
+    write_trace(folder / "traces", session, frames)
     rows = []
     for i, f in enumerate(frames):
         motion = (
@@ -42,8 +43,12 @@ def test_evaluate_supervision_command(tmp_path: Path) -> None:
                 "hand_passes": [],
             }
         )
-    (tmp_path / "sessions" / "seek_1").mkdir(parents=True)
-    (tmp_path / "sessions" / "seek_1" / "truth.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (folder / "sessions" / session).mkdir(parents=True)
+    (folder / "sessions" / session / "truth.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
+def test_evaluate_supervision_command(tmp_path: Path) -> None:
+    _orbit_corpus(tmp_path)
     out = tmp_path / "gate.json"
     r = CliRunner().invoke(app, ["evaluate", "supervision", "--corpus", str(tmp_path), "--out", str(out)])
     assert r.exit_code == 0, r.output
@@ -52,3 +57,21 @@ def test_evaluate_supervision_command(tmp_path: Path) -> None:
     assert result["precision_camera_transferable"] == 1.0
     r = CliRunner().invoke(app, ["evaluate", "supervision", "--corpus", str(tmp_path / "nothing")])
     assert r.exit_code == 1 and "no traces" in r.output
+
+
+def test_evaluate_supervision_pools_corpora_and_keeps_each_count(tmp_path: Path) -> None:
+    _orbit_corpus(tmp_path / "a")
+    _orbit_corpus(tmp_path / "b", "seek_2")
+    out = tmp_path / "gate.json"
+    args = ["evaluate", "supervision", "--corpus", str(tmp_path / "a"), "--corpus", str(tmp_path / "b")]
+    r = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    result = json.loads(out.read_text())
+    assert result["matrix"] == {"camera_motion": {"camera_motion": 2}}
+    assert result["transitions"] == 2 and result["transferable"] == 2
+    assert result["corpus"] == [str(tmp_path / "a"), str(tmp_path / "b")]
+    assert {k: v["transitions"] for k, v in result["per_corpus"].items()} == {
+        str(tmp_path / "a"): 1,
+        str(tmp_path / "b"): 1,
+    }
+    assert "2 corpora" in r.output
