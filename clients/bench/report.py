@@ -160,7 +160,31 @@ def write_report(results: dict[str, Any], out: Path) -> list[Path]:
         plots.append(p)
     else:
         lines += [f"By trace hours: not available ({th['reason']}).", ""]
-    lines += [f"By record count: not available ({learning['by_record_count']['reason']}).", ""]
+    rc = learning.get("by_record_count", {"available": False, "reason": "not measured"})
+    if rc.get("available"):
+        rows = rc["rows"]
+        lines += [f"Fit (reduce step) against role records ({rc['extracted_records']} extracted records, "
+                  "replicated into new sessions):", "",
+                  "| records | sessions | calibrate R s | calibrate kernel s | fit s | total s |", "|---|---|---|---|---|---|"]  # fmt: skip
+        lines += [f"| {r['records']} | {r['sessions']} | {_fmt(r['calibrate_requirements_s'])} | "
+                  f"{_fmt(r['calibrate_kernel_s'])} | {_fmt(r['fit_s'])} | {_fmt(r['total_s'])} |" for r in rows]  # fmt: skip
+        rslope = growth_exponent([r["records"] for r in rows], [max(r["total_s"], 1e-6) for r in rows])
+        lines += ["", f"Growth: time ~ records^{_fmt(rslope)}.", ""]
+        p = out / "learning_by_record_count.png"
+        _plot(
+            p,
+            "fit time",
+            "role records",
+            "s",
+            {
+                k: ([r["records"] for r in rows], [max(r[k], 1e-6) for r in rows])
+                for k in ("calibrate_requirements_s", "calibrate_kernel_s", "fit_s", "total_s")
+            },
+            log=True,
+        )
+        plots.append(p)
+    else:
+        lines += [f"By record count: not available ({rc['reason']}).", ""]
     prof = results["profile"]
     lines += ["## Where the time goes", "", f"cProfile of {prof['path']}, {prof['frames']} frames, "
               "top entries by cumulative time:", "", "| function | calls | cumulative ms/frame | own ms/frame |",

@@ -13,8 +13,9 @@ Zenoh, the shipped detector and STT, frames of a simulated operator session):
   (:mod:`clients.bench.batching`), what batching frames of several sessions buys;
 * ``deficits``: deficit -> ViewDecision and deficit -> InspectionResult (:mod:`clients.bench.deficits`);
 * ``selection_ms_by_candidates`` (:mod:`clients.bench.selection`);
-* ``learning``: learning time against trace hours, the suite's own session traces repeated; record
-  count is not a knob of the learning command, so that curve is reported as not available;
+* ``learning``: learning time against trace hours, the suite's own session traces repeated, and the
+  fit's time against role-record count (10^2 to 10^5; ``clients.bench.learning``: the traces'
+  records replicated into new sessions);
 * ``profile``: cProfile top entries of the frame path (:mod:`clients.bench.profiling`).
 
 ``quick`` shrinks every section (fewer utterances, shorter streams, 1 and 2 sessions, fewer sizes)
@@ -66,6 +67,10 @@ class SuiteConfig:
     @property
     def learn_hours(self) -> list[float]:
         return [0.01, 0.02] if self.quick else [0.05, 0.1, 0.25, 0.5]
+
+    @property
+    def learn_records(self) -> list[int]:
+        return [100, 1000] if self.quick else [100, 1000, 10_000, 100_000]
 
 
 def _new_traces(trace_dir: Path, before: set[str]) -> list[Path]:
@@ -182,10 +187,7 @@ def run_suite(config: SuiteConfig, log: Callable[[str], None] = print) -> dict[s
 
 def _learning(config: SuiteConfig, trace_dir: Path, task: Path) -> dict[str, Any]:
     """Learning wall time against trace hours (the suite's traces repeated to reach each size)."""
-    out: dict[str, Any] = {
-        "by_record_count": {"available": False,
-                            "reason": "the learning command has no record-count knob; only trace hours are measured"},
-    }  # fmt: skip
+    out: dict[str, Any] = {}
     traces = [p for p in sorted(trace_dir.glob("*.mcap")) if p.stat().st_size > 0]
     try:
         from inspection.learn import LearningSettings, learn, load_kb_source
@@ -208,4 +210,14 @@ def _learning(config: SuiteConfig, trace_dir: Path, task: Path) -> dict[str, Any
         out["by_trace_hours"] = {"available": True, "scheduler": "serial", "rows": rows}
     except Exception as exc:  # reported, never replaced by a made-up number
         out["by_trace_hours"] = {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
+        out["by_record_count"] = {"available": False, "reason": "no traces were learned from"}
+        return out
+    try:
+        from clients.bench.learning import replicate_records, time_fit
+
+        base = learn([str(p) for p in traces], kb, LearningSettings(), scheduler="serial").artifact.records
+        fits = [time_fit(kb, replicate_records(base, n)).as_dict() for n in config.learn_records]
+        out["by_record_count"] = {"available": True, "extracted_records": len(base), "rows": fits}
+    except Exception as exc:  # reported, never replaced by a made-up number
+        out["by_record_count"] = {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
     return out

@@ -18,12 +18,16 @@ import glob as globlib
 import json
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
 from clients.commands._output import EXIT_USAGE, command_group, err_console, fail, one_line, out_console
+
+if TYPE_CHECKING:
+    from inspection.learn import KBSource
 
 __all__ = ["counts_table", "register", "report_problem"]
 
@@ -201,8 +205,16 @@ def bench_learn(
     scheduler: str | None = typer.Option(
         None, "--scheduler", help="Dask address or 'serial' (default: 2 local workers)."
     ),
+    records: str | None = typer.Option(
+        None,
+        "--records",
+        help="Also time the fit against role-record counts, comma-separated (e.g. 100,1000,10000,100000): "
+        "the corpus's records replicated into new sessions.",
+    ),
+    out: Path | None = typer.Option(None, "--out", help="Also write both tables as JSON here."),
 ) -> None:
-    """Learning time against trace hours (the corpus's traces repeated to reach each size)."""
+    """Learning time against trace hours (the corpus's traces repeated to reach each size), and the
+    fit's time against record count (``--records``)."""
     import numpy as np
 
     from inspection.learn import LearningSettings, learn, load_kb_source
@@ -216,6 +228,12 @@ def bench_learn(
         sizes = [float(h) for h in hours.split(",") if h.strip()]
     except ValueError:
         fail(f"--hours must be comma-separated numbers, got {hours!r}", EXIT_USAGE)
+    try:
+        counts = [int(c) for c in (records or "").split(",") if c.strip()]
+    except ValueError:
+        fail(f"--records must be comma-separated integers, got {records!r}", EXIT_USAGE)
+    if any(c < 1 for c in counts) or any(h <= 0 for h in sizes):
+        fail("--hours and --records must be positive", EXIT_USAGE)
     kb = load_kb_source(task or str(shipped_task("gearbox")))
     durations = [load_session_trace(str(p)).duration_s for p in traces]  # capture clock, not log time
     per_trace = float(np.mean(durations))
@@ -223,6 +241,7 @@ def bench_learn(
     for col in ("trace hours", "traces", "runs", "wall p50 (s)", "wall p95 (s)", "s per trace hour",
                 "extract/trace p50 (s)", "extract/trace p95 (s)"):  # fmt: skip
         table.add_column(col, justify="right")
+    hour_rows: list[dict] = []
     for h in sizes:
         n = max(1, round(h * 3600 / per_trace))
         urls = [str(traces[i % len(traces)]) for i in range(n)]
@@ -237,4 +256,42 @@ def bench_learn(
         p50, p95 = float(np.percentile(walls, 50)), float(np.percentile(walls, 95))
         table.add_row(f"{real_h:.2f}", str(n), str(repeats), f"{p50:.1f}", f"{p95:.1f}", f"{p50 / real_h:.1f}",
                       f"{np.percentile(extract, 50):.2f}", f"{np.percentile(extract, 95):.2f}")  # fmt: skip
-    out_console().print(table)
+        hour_rows.append({"trace_hours": round(real_h, 4), "traces": n, "wall_p50_s": round(p50, 3),
+                          "wall_p95_s": round(p95, 3), "s_per_trace_hour": round(p50 / real_h, 3)})  # fmt: skip
+    con = out_console()
+    if sizes:
+        con.print(table)
+    record_rows = _bench_records(kb, [str(p) for p in traces], counts, repeats, con) if counts else []
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"by_trace_hours": hour_rows, "by_record_count": record_rows}, indent=1))
+
+
+def _bench_records(
+    kb: KBSource, urls: list[str], counts: list[int], repeats: int, con: Console
+) -> list[dict]:
+    """The fit's time against record count (``clients.bench.learning``), printed as a table."""
+    import numpy as np
+
+    from clients.bench.learning import replicate_records, time_fit
+    from inspection.learn import LearningSettings, learn
+
+    base = learn(urls, kb, LearningSettings(), scheduler="serial").artifact.records
+    table = Table(title=f"fit time against role records ({len(base)} extracted records, replicated)")
+    for col in ("records", "sessions", "calibrate R p50 (s)", "calibrate kernel p50 (s)", "fit p50 (s)",
+                "total p50 (s)", "total p95 (s)"):  # fmt: skip
+        table.add_column(col, justify="right")
+    rows = []
+    for n in counts:
+        recs = replicate_records(base, n)
+        runs = [time_fit(kb, recs) for _ in range(repeats)]
+        med = {k: float(np.median([getattr(r, k) for r in runs]))
+               for k in ("calibrate_requirements_s", "calibrate_kernel_s", "fit_s", "total_s")}  # fmt: skip
+        p95 = float(np.percentile([r.total_s for r in runs], 95))
+        table.add_row(str(n), str(runs[0].sessions), f"{med['calibrate_requirements_s']:.3f}",
+                      f"{med['calibrate_kernel_s']:.3f}", f"{med['fit_s']:.3f}", f"{med['total_s']:.3f}",
+                      f"{p95:.3f}")  # fmt: skip
+        rows.append({"records": n, "sessions": runs[0].sessions, **{k: round(v, 4) for k, v in med.items()},
+                     "total_p95_s": round(p95, 4)})  # fmt: skip
+    con.print(table)
+    return rows

@@ -10,6 +10,14 @@
 
 With fewer than two sessions, or no held-out records, the defaults stay (the paper's constants) and
 the loss is reported as NaN. Ties keep the earlier candidate, so the result is deterministic.
+
+Cost (why the loops look like this): Eq. requirement depends on the records only through per
+(claim, role) weight sums, so each held-out fit starts from the all-session sums minus the held-out
+session's - O(sessions x claim-role pairs), not O(sessions x records). The Brier loss asks one
+memory for every held-out record at once (``GeometricMemory.leave_one_session_out``), which is
+quadratic in the geometric records; above ``BRIER_MAX_HELD_OUT`` (4,000) held-out records, every
+k-th record in session order is scored (choice: the loss is a mean, and 4,000 samples fix it to
+about +-0.01; below the cap every record is scored, exactly as the exhaustive loop).
 """
 
 from __future__ import annotations
@@ -25,7 +33,9 @@ from protocols import KernelSettingsModel, PolicyRecord
 from .kernel import GeometricMemory
 from .requirements import RequirementRecord, fit_requirements
 
-__all__ = ["BETA_GRID", "KERNEL_GRID", "choose_beta", "choose_kernel"]
+__all__ = ["BETA_GRID", "BRIER_MAX_HELD_OUT", "KERNEL_GRID", "choose_beta", "choose_kernel"]
+
+BRIER_MAX_HELD_OUT = 4000
 
 BETA_GRID = (0.1, 0.25, 0.5, 1.0, 2.0)
 KERNEL_GRID = (
@@ -42,17 +52,32 @@ def _sessions(records: Sequence[PolicyRecord]) -> list[str]:
 
 
 def requirement_nll(kb: TaskKB, records: Sequence[PolicyRecord], beta: float) -> float:
+    by_session: dict[str, list[PolicyRecord]] = {}
+    sums: dict[str, dict[tuple[str, str], float]] = {}
+    total: dict[tuple[str, str], float] = {}
+    for r in records:
+        by_session.setdefault(r.session, []).append(r)
+        if r.w_r > 0:
+            key = (r.claim, r.role)
+            held = sums.setdefault(r.session, {})
+            held[key] = held.get(key, 0.0) + r.w_r
+            total[key] = total.get(key, 0.0) + r.w_r
     losses: list[float] = []
-    for held in _sessions(records):
-        train = [RequirementRecord(r.claim, r.role, r.w_r) for r in records if r.session != held]
+    for held in sorted(by_session):
+        minus = sums.get(held, {})
+        train = []
+        for (claim, role), w in total.items():
+            rest = w - minus.get((claim, role), 0.0)
+            if rest > 1e-12 * max(1.0, w):  # the other sessions' weight (0 up to rounding: none)
+                train.append(RequirementRecord(claim, role, rest))
         req = fit_requirements(kb, train, beta)
         by_episode: dict[str, list[float]] = {}
-        for r in records:
-            if r.session != held or r.w_r <= 0:
+        for r in by_session[held]:
+            if r.w_r <= 0:
                 continue
             table = req.get(r.claim, {})
-            total = sum(table.values())
-            p = table.get(r.role, 0.0) / total if total > 0 else 0.0
+            norm = sum(table.values())
+            p = table.get(r.role, 0.0) / norm if norm > 0 else 0.0
             by_episode.setdefault(r.episode, []).append(-math.log(max(p, 1e-6)))
         losses.extend(float(np.mean(v)) for v in by_episode.values())
     return float(np.mean(losses)) if losses else math.nan
@@ -70,17 +95,22 @@ def choose_beta(kb: TaskKB, records: Sequence[PolicyRecord], default: float = 0.
     return best[1], best[0]
 
 
-def helpful_brier(records: Sequence[PolicyRecord], kernel: KernelSettingsModel) -> float:
-    geo = [r for r in records if r.d_azimuth_rad is not None and r.geo_weight > 0]
+def helpful_brier(
+    records: Sequence[PolicyRecord], kernel: KernelSettingsModel, max_held_out: int = BRIER_MAX_HELD_OUT
+) -> float:
+    memory = GeometricMemory(records, kernel)
+    rows = sorted(range(memory.size), key=lambda i: memory.rows[i].session)
+    if len(rows) > max_held_out:  # every k-th held-out record (module docstring)
+        rows = [rows[round(j)] for j in np.linspace(0, len(rows) - 1, max_held_out)]
+    groups: dict[tuple[str, str, str], list[int]] = {}
+    for i in rows:
+        r = memory.rows[i]
+        groups.setdefault((r.claim, r.role, r.family), []).append(i)
     losses: list[float] = []
-    for held in _sessions(geo):
-        memory = GeometricMemory([r for r in geo if r.session != held], kernel)
-        for r in geo:
-            if r.session != held:
-                continue
-            p_g, *_ = memory.predict(r.claim, r.role, r.family, np.array([r.d_azimuth_rad]),
-                                     np.array([r.d_elevation_rad]), r.quality)  # fmt: skip
-            losses.append(float((p_g[0] - (1.0 if r.signed_gain > 0 else 0.0)) ** 2))
+    for (claim, role, family), idx in groups.items():
+        p_g = memory.leave_one_session_out(claim, role, family, np.array(idx))
+        y = np.array([1.0 if memory.rows[i].signed_gain > 0 else 0.0 for i in idx])
+        losses.extend(((p_g - y) ** 2).tolist())
     return float(np.mean(losses)) if losses else math.nan
 
 

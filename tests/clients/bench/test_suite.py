@@ -51,7 +51,10 @@ def test_quick_suite_writes_results_report_and_plots(tmp_path: Path) -> None:
     assert list(results["selection_ms_by_candidates"]) == ["6", "100", "1000"]
     assert all(_finite(s) for s in results["selection_ms_by_candidates"].values())
     learning = results["learning"]
-    assert learning["by_record_count"]["available"] is False and learning["by_record_count"]["reason"]
+    records = learning["by_record_count"]
+    assert records["available"] is True, records
+    assert [r["records"] for r in records["rows"]] == [100, 1000]
+    assert all(r["total_s"] > 0 and r["sessions"] >= 1 for r in records["rows"])
     hours = learning["by_trace_hours"]
     assert hours["reason"] if not hours["available"] else all(r["seconds"] > 0 for r in hours["rows"])
     assert results["profile"]["top"] and all(r["calls"] > 0 for r in results["profile"]["top"])
