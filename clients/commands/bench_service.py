@@ -15,7 +15,7 @@ __all__ = ["register"]
 
 def bench_service(
     out: Path = typer.Option(Path("runs/bench_service"), help="Run folder (service log, traces, results)."),
-    task: Path = typer.Option(Path("kb/tasks/gearbox.yaml"), help="Task knowledge base."),
+    task: Path | None = typer.Option(None, help="Task knowledge base (default: the shipped gearbox KB)."),
     rounds: int = typer.Option(2, min=1, help="How many times every shipped WAV is played."),
     fps: float = typer.Option(10.0, min=0.5, help="Frame rate of the concurrent JPEG stream."),
     no_vision: bool = typer.Option(False, "--no-vision", help="Stream no frames (speech alone)."),
@@ -29,7 +29,9 @@ def bench_service(
 
     console = out_console()
     from clients.sim import ensure_session
+    from kb import shipped_task
 
+    task = task or shipped_task("gearbox")
     folder = ensure_session("demo", out / "sim", seed=seed)
     extra = ["--no-vision"] if no_vision else []
     with ServiceProcess(task, out / "traces", out / "service.log", extra_args=extra) as svc:

@@ -214,7 +214,7 @@ def bench_learn(
     out: Path | None = typer.Option(None, "--out", help="Also write both tables as JSON here."),
 ) -> None:
     """Learning time against trace hours (the corpus's traces repeated to reach each size), and the
-    fit's time against record count (``--records``)."""
+    fit's time against record count (--records)."""
     import numpy as np
 
     from inspection.learn import LearningSettings, learn, load_kb_source

@@ -16,7 +16,7 @@ def _commands(group: click.Group, prefix: tuple[str, ...] = ()) -> list[tuple[st
     out: list[tuple[str, ...]] = []
     for name, command in sorted(group.commands.items()):
         out.append((*prefix, name))
-        if isinstance(command, click.Group):
+        if isinstance(command, click.Group) or hasattr(command, "commands"):  # typer groups too
             out.extend(_commands(command, (*prefix, name)))
     return out
 
@@ -53,3 +53,23 @@ def test_protocols_keys_default_site_is_the_services() -> None:
     assert result.exit_code == 0
     site = ServiceConfig().site
     assert f"inspect/{site}/deficit/" in result.stdout
+
+
+def _params(command: tuple[str, ...]) -> list[click.Parameter]:
+    node = typer.main.get_group(app)
+    for name in command:
+        node = node.commands[name]  # type: ignore[attr-defined]
+    return list(node.params)
+
+
+@pytest.mark.parametrize("command", COMMANDS, ids=" ".join)
+def test_no_default_reads_a_file_relative_to_the_working_directory(command: tuple[str, ...]) -> None:
+    """Inputs that default to shipped files resolve them from the package, so a command run from any
+    directory finds them; only output folders may be relative to where it runs."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    for param in _params(command):
+        default = param.default
+        if isinstance(default, (str, Path)) and str(default) and not Path(default).is_absolute():
+            assert not (root / default).is_file(), f"{' '.join(command)} {param.name}: default {default!r}"
