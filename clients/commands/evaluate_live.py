@@ -36,7 +36,9 @@ def live(
     duration: float = typer.Option(40.0, "--duration", min=6.0, max=600.0, help="Seconds per session."),
     speed: float = typer.Option(1.0, "--speed", min=0.1, max=20.0, help="Streaming speed (x real time)."),
     named: list[str] = typer.Option([], "--named", help="Also score this named scenario (repeatable)."),
-    task: Path | None = typer.Option(None, "--task", help="Task KB YAML (default: the shipped gearbox)."),
+    task_name: str | None = typer.Option(
+        None, "--task", help="Task KB: shipped name or YAML file (default: the shipped gearbox)."
+    ),
     rescore: Path | None = typer.Option(
         None, "--rescore", help="A finished run's folder: replay its traces offline instead of streaming."
     ),
@@ -45,8 +47,10 @@ def live(
     ),
 ) -> None:
     """Stream simulated sessions through the service and score them against ground truth."""
+    from clients.commands._task import task_file
     from clients.evaluation.live import LiveEvalConfig, run_live_evaluation
 
+    task = None if task_name is None else task_file(task_name)
     if rescore is not None:
         _rescore(rescore, out, config, task)
         return

@@ -21,6 +21,7 @@ import typer
 from rich.table import Table
 
 from clients.commands._output import command_group, fail, out_console
+from clients.commands._task import task_source
 from clients.commands.learn import report_problem
 
 __all__ = ["app"]
@@ -104,7 +105,7 @@ def _corpus_pairs(
     meta_file = corpus / "corpus.json"
     task_id = json.loads(meta_file.read_text()).get("task", "gearbox") if meta_file.exists() else "gearbox"
     try:
-        kb = load_kb_source(task or str(shipped_task(task_id)))
+        kb = load_kb_source(task_source(task) if task else str(shipped_task(task_id)))
     except ValueError as exc:
         fail(exc)
     result = learn([str(p) for p in traces], kb, LearningSettings(beta=0.25), scheduler=scheduler)

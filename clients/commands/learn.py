@@ -25,6 +25,7 @@ from rich.console import Console
 from rich.table import Table
 
 from clients.commands._output import EXIT_USAGE, command_group, err_console, fail, one_line, out_console
+from clients.commands._task import task_source
 
 if TYPE_CHECKING:
     from inspection.learn import KBSource
@@ -81,7 +82,9 @@ def counts_table(counts: dict[str, int], title: str) -> Table:
 
 def learn_command(
     traces: list[str] = typer.Argument(..., help="Trace files, globs, folders or fsspec URLs."),
-    task: str = typer.Option(..., "--task", help="Task KB file (path or URL) the sessions ran with."),
+    task: str = typer.Option(
+        ..., "--task", help="Task KB the sessions ran with: a shipped name, a file or an fsspec URL."
+    ),
     output: Path = typer.Option(..., "-o", "--output", help="Policy JSON to write."),
     scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address, or 'serial'."),
     strict: bool = typer.Option(False, "--strict", help="Stop at the first bad trace (write nothing)."),
@@ -107,7 +110,7 @@ def learn_command(
     from inspection.learn import LearningSettings, learn, load_kb_source
 
     try:
-        kb = load_kb_source(task)
+        kb = load_kb_source(task_source(task))
     except ValueError as exc:
         fail(exc)
     urls = _expand(traces)
@@ -199,7 +202,7 @@ def register(root: typer.Typer) -> None:
 
 def bench_learn(
     corpus: Path = typer.Option(..., "--corpus", help="Folder with traces/*.mcap (replicated to each size)."),
-    task: str | None = typer.Option(None, "--task", help="Task KB (default: the shipped gearbox KB)."),
+    task: str | None = typer.Option(None, "--task", help="Task KB: shipped name or file (default: gearbox)."),
     hours: str = typer.Option("0.1,0.5,1,2", "--hours", help="Trace hours to learn from, comma-separated."),
     repeats: int = typer.Option(1, "--repeats", min=1, max=20, help="Runs per size (p50/p95 over them)."),
     scheduler: str | None = typer.Option(
@@ -234,7 +237,7 @@ def bench_learn(
         fail(f"--records must be comma-separated integers, got {records!r}", EXIT_USAGE)
     if any(c < 1 for c in counts) or any(h <= 0 for h in sizes):
         fail("--hours and --records must be positive", EXIT_USAGE)
-    kb = load_kb_source(task or str(shipped_task("gearbox")))
+    kb = load_kb_source(task_source(task) if task else str(shipped_task("gearbox")))
     durations = [load_session_trace(str(p)).duration_s for p in traces]  # capture clock, not log time
     per_trace = float(np.mean(durations))
     table = Table(title=f"learning time ({len(traces)} distinct traces of {per_trace:.0f} s, repeated)")

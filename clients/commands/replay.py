@@ -32,7 +32,8 @@ import typer
 from rich.console import Console
 
 from clients.commands._output import EXIT_USAGE, command_group, fail, out_console
-from kb import KBValidationError, TaskKB, load_kb, shipped_task
+from clients.commands._task import task_file
+from kb import KBValidationError, TaskKB, load_kb
 
 app = command_group("Replay recorded inputs through the reasoning engine.")
 
@@ -161,14 +162,16 @@ def _timeline(engine: Any, kb: TaskKB) -> dict[str, Any]:
     }
 
 
-def _load_task(task: Path | None) -> TaskKB:
-    return load_kb(task if task is not None else shipped_task("gearbox"))
+def _load_task(task: str | None) -> TaskKB:
+    return load_kb(task_file(task))
 
 
 @app.command("annotations")
 def annotations(
     file: Path = typer.Argument(..., help="JSONL file of annotated claim states and utterances."),
-    task: Path | None = typer.Option(None, "--task", help="Task KB YAML (default: the shipped gearbox)."),
+    task: str | None = typer.Option(
+        None, "--task", help="Task KB: shipped name or YAML file (default: gearbox)."
+    ),
     json_lines: bool = typer.Option(False, "--json", help="One JSON object per event instead of text."),
 ) -> None:
     """Replay annotations and utterances; print the timeline and the responses."""
@@ -220,7 +223,9 @@ def _print_record(out: Console, record: dict[str, Any], kb: TaskKB) -> None:
 def trace(
     file: Path = typer.Argument(..., help="A session trace (.mcap) recorded by the service."),
     output: Path = typer.Option(..., "-o", "--output", help="The new trace to write (.mcap)."),
-    task: Path | None = typer.Option(None, "--task", help="Task KB YAML (default: the shipped gearbox)."),
+    task: str | None = typer.Option(
+        None, "--task", help="Task KB: shipped name or YAML file (default: gearbox)."
+    ),
     detector: Path | None = typer.Option(None, "--detector", help="Detector weights (default: shipped)."),
     config: Path | None = typer.Option(
         None, "--config", help="YAML/JSON replay settings (clients.evaluation.trace_replay.ReplayOptions)."

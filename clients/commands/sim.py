@@ -322,16 +322,18 @@ def corpus(
     duration: float = typer.Option(50.0, "--duration", min=15.0, max=600.0, help="Session length (s)."),
     fps: float = typer.Option(5.0, "--fps", min=0.5, max=60.0),
     speed: float = typer.Option(2.0, "--speed", min=0.0, max=50.0, help="Stream speed-up (0: unpaced)."),
-    task: Path | None = typer.Option(None, "--task", help="Task KB the service runs (default: the world's)."),
+    task: str | None = typer.Option(
+        None, "--task", help="Task KB the service runs: shipped name or file (default: the world's)."
+    ),
     world: Path | None = typer.Option(None, "--world", help=_WORLD_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress lines."),
 ) -> None:
     """Render evidence-seeking operator sessions and stream each through the real service."""
+    from clients.commands._task import task_file as resolve_task_option
     from clients.sim.corpus import CorpusConfig, make_corpus
-    from kb import shipped_task
 
     w = _world(world)
-    task_file = task or shipped_task(w.kb.task)
+    task_file = resolve_task_option(task, default=w.kb.task)
     if not task_file.is_file():
         _fail(f"no task file {task_file}", 2)
     cfg = CorpusConfig(sessions=sessions, seed=seed, duration_s=duration, fps=fps, speed=speed)

@@ -24,7 +24,8 @@ from typing import Any
 import typer
 
 from clients.commands._output import EXIT_USAGE, command_group, fail, out_console
-from kb import KBValidationError, TaskKB, load_kb, shipped_task
+from clients.commands._task import task_file
+from kb import KBValidationError, TaskKB, load_kb
 
 app = command_group("Evaluations.")
 
@@ -191,7 +192,9 @@ def verification(
     out: Path = typer.Option(..., "--out", help="Output folder; verification.json is written there."),
     samples: Path | None = typer.Option(None, "--samples", help="JSONL of labelled evidence samples."),
     sessions: Path | None = typer.Option(None, "--sessions", help="Folder of simulated sessions."),
-    task: Path | None = typer.Option(None, "--task", help="Task KB YAML (default: the shipped gearbox)."),
+    task: str | None = typer.Option(
+        None, "--task", help="Task KB: shipped name or YAML file (default: gearbox)."
+    ),
     folds: int = typer.Option(5, "--folds", min=2, help="Scenario-grouped outer folds."),
     inner_folds: int = typer.Option(3, "--inner-folds", min=1, help="Grouped inner folds for thresholds."),
     stride: int = typer.Option(1, "--stride", min=1, help="With --sessions: use every N-th frame."),
@@ -205,7 +208,7 @@ def verification(
     if (samples is None) == (sessions is None):
         fail("give exactly one evidence source: --samples FILE or --sessions DIR", EXIT_USAGE)
     try:
-        kb = load_kb(task if task is not None else shipped_task("gearbox"))
+        kb = load_kb(task_file(task))
     except KBValidationError as exc:
         fail(str(exc))
     try:
