@@ -37,7 +37,10 @@ class PerceptionConfig(BaseModel):
     tracker: TrackerConfig = Field(default_factory=TrackerConfig)
     track: bool = True
     relations_for_claims_only: bool = True  # relate only the KB claims' (part, target) families
-    slot_near_target: bool = False  # roles.py: the slot is the family detection nearest the target
+    # roles.py: the slot is the family detection nearest the target, so a look-alike on the table
+    # does not stand for the part in the slot (on the tuning sessions, seeds 100-104: false
+    # contradiction 0.026 -> 0.000, one false "it looks more like the look-alike" warning gone).
+    slot_near_target: bool = True
 
 
 def layout_embedding(

@@ -62,6 +62,8 @@ class VerificationProcessor:
 
     async def _proposal(self, update: FrameUpdate, t_ns: int) -> None:
         proposal = update.proposal
+        if not proposal.settled:  # the proposal hysteresis has not shown a step yet
+            return
         step = proposal.steps[0] if proposal.steps else None
         key = (step, tuple(proposal.active_claims))
         if key == self._last:

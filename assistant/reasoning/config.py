@@ -49,6 +49,9 @@ class VerifierConfig(_Config):
     role_threshold: float = Field(default=0.65, gt=0.0, le=1.0)  # M_t(c,q) = clip(1 - e/0.65)
     epsilon: float = Field(default=1e-4, gt=0.0, lt=0.1)  # epsilon_D of Eq. decidability
     score_ema: float = Field(default=0.0, ge=0.0, lt=1.0)  # xi on (g+, g-); 0 = frame-wise
+    # A clause that a KB counterfactual claim stands for (identity: the twin's claim) counts in g-
+    # (True) or speaks against the claim only through the margin m_t (False; ``scoring.py``).
+    counterfactual_clauses_refute: bool = True
     # Past-only posterior filter (Eq. conditional_rule).
     filter_xi: float = Field(default=0.55, ge=0.0, lt=1.0)
     theta_support: float = Field(default=0.5, ge=0.0, le=1.0)
@@ -56,23 +59,26 @@ class VerifierConfig(_Config):
     delta: float = Field(default=0.1, ge=0.0, le=1.0)
 
     @classmethod
-    def robot_evaluation(cls, **overrides: float) -> Self:
+    def robot_evaluation(cls, **overrides: float | bool) -> Self:
         """Reference operating point for scoring robot re-verification (DESIGN.md §8)."""
         return cls(**{"tau_support": 0.35, "tau_contradiction": 0.45, "tau_margin": 0.05} | overrides)
 
     @classmethod
-    def reference_live(cls, **overrides: float) -> Self:
+    def reference_live(cls, **overrides: float | bool) -> Self:
         """The reference code's live point: 0.35 / 0.35 / margin 0.0 with EMA 0.55 (DESIGN.md §8)."""
         base = {"tau_support": 0.35, "tau_contradiction": 0.35, "tau_margin": 0.0, "score_ema": 0.55}
         return cls(**base | overrides)
 
     @classmethod
-    def live(cls, **overrides: float) -> Self:
+    def live(cls, **overrides: float | bool) -> Self:
         """Live assistant operating point, tuned on simulated sessions (seeds 100-104, ``evaluate
         live``): tau+ 0.35, tau- 0.45, tau_m 0.05, EMA 0.8. Against the reference live point it removed
         every false support on the tuning seeds and cut proposal changes, at equal observable
-        agreement (figures in the evaluation report)."""
-        base = {"tau_support": 0.35, "tau_contradiction": 0.45, "tau_margin": 0.05, "score_ema": 0.8}
+        agreement (figures in the evaluation report). A look-alike read in the claim's slot withholds
+        support through the margin but does not contradict (``counterfactual_clauses_refute=False``):
+        the detector's twin identity is too unreliable to send the operator back a step on it."""
+        base = {"tau_support": 0.35, "tau_contradiction": 0.45, "tau_margin": 0.05, "score_ema": 0.8,
+                "counterfactual_clauses_refute": False}  # fmt: skip
         return cls(**base | overrides)
 
 
@@ -110,12 +116,14 @@ class ResponderConfig(_Config):
 
 class HysteresisConfig(_Config):
     """Frames a newly decided state must hold before it is shown (``temporal.StateDebouncer``,
-    ``temporal.StepHysteresis``); 1 everywhere means no hysteresis."""
+    ``temporal.StepHysteresis``); 1 everywhere means no hysteresis. A new proposed step must also
+    lead for ``step_dwell_s`` seconds (0: frames only)."""
 
     support_frames: int = Field(default=1, ge=1)
     contradiction_frames: int = Field(default=1, ge=1)
     insufficient_frames: int = Field(default=1, ge=1)
     step_frames: int = Field(default=1, ge=1)
+    step_dwell_s: float = Field(default=0.0, ge=0.0, le=30.0)
 
 
 class ReasoningConfig(_Config):
@@ -128,6 +136,9 @@ class ReasoningConfig(_Config):
     hysteresis: HysteresisConfig = Field(default_factory=HysteresisConfig)
     # Verify every step claim on every frame (True) or only the proposal's active claims (False).
     verify_all_claims: bool = False
+    # With verify_all_claims: show the current visual verdict (True; insufficient while hidden) or
+    # the memory state (False; work once verified stays shown as done).
+    show_visual_verdicts: bool = True
     # Warn about a contradicted claim once until it is supported or labelled (no nagging when a
     # released contradiction is seen again).
     warn_once: bool = False
@@ -143,13 +154,24 @@ class ReasoningConfig(_Config):
     @classmethod
     def live(cls) -> Self:
         """The live assistant: tuned verifier point, contradictions released when the claim is hidden
-        again, one warning per contradiction episode, and hysteresis of 3 frames on contradiction,
-        on falling back to insufficient and on the proposed step (tuned on seeds 100-104)."""
+        again, one warning per contradiction episode, hysteresis of 3 frames on contradiction and on
+        falling back to insufficient, 8 frames on support, and a proposed step shown only after it
+        led for 3 frames and 1.5 s; every step claim verified on every frame (memory shown), so
+        work that is visible settles whatever step is proposed. Tuned on seeds 100-104 with
+        ``evaluate live --rescore`` (figures in the evaluation report)."""
         return cls(
             verifier=VerifierConfig.live(),
             release_contradictions=True,
             warn_once=True,
-            hysteresis=HysteresisConfig(contradiction_frames=3, insufficient_frames=3, step_frames=3),
+            verify_all_claims=True,
+            show_visual_verdicts=False,
+            hysteresis=HysteresisConfig(
+                support_frames=8,
+                contradiction_frames=3,
+                insufficient_frames=3,
+                step_frames=3,
+                step_dwell_s=1.5,
+            ),
         )
 
     @classmethod

@@ -99,7 +99,7 @@ class ReasoningEngine:
         self.debouncer = StateDebouncer(
             hyst.support_frames, hyst.contradiction_frames, hyst.insufficient_frames
         )
-        self.step_hysteresis = StepHysteresis(hyst.step_frames)
+        self.step_hysteresis = StepHysteresis(hyst.step_frames, hyst.step_dwell_s)
         self._step_claims: tuple[str, ...] = tuple(c for sid in kb.step_order() for c in kb.step(sid).claims)
         self.verdicts: dict[str, Verdict] = {}
         self.scores: dict[str, ClaimScores] = {}
@@ -171,7 +171,7 @@ class ReasoningEngine:
         if self.config.verify_all_claims:
             checked = self._step_claims
         else:
-            proposal = self._steady(self.proposer.propose(evidence, self.memory, t))
+            proposal = self._steady(self.proposer.propose(evidence, self.memory, t), t)
             checked = proposal.active_claims
         scores: dict[str, ClaimScores] = {}
         to_score = verifier.claims_to_score(checked)
@@ -196,7 +196,7 @@ class ReasoningEngine:
         self.scores.update(scores)
         self.verdicts.update(verdicts)
         if proposal is None:  # proposed after verification, on the memory this frame produced
-            proposal = self._steady(self.proposer.propose(evidence, self.memory, t))
+            proposal = self._steady(self.proposer.propose(evidence, self.memory, t), t)
         self.proposal = proposal
         active = set(proposal.active_claims)
         changes: list[ClaimChange] = []
@@ -232,14 +232,18 @@ class ReasoningEngine:
         if verdict.reason == VerdictReason.BLOCKED and not self.config.show_blocked_as_contradicted:
             self.debouncer.update(verdict.claim, ClaimState.INSUFFICIENT)
             return verdict
-        state = self.debouncer.update(verdict.claim, verdict.state)
+        withheld = verdict.reason == VerdictReason.PREREQUISITE_UNVERIFIED
+        state = self.debouncer.update(verdict.claim, verdict.state, visual_support=withheld)
         if state == verdict.state:
             return verdict
         return replace(verdict, state=state, reason=_HELD_REASON[state])
 
-    def _steady(self, proposal: Proposal) -> Proposal:
-        """The proposal with the current step the proposal hysteresis lets through."""
-        step = self.step_hysteresis.update(proposal.steps[0])
+    def _steady(self, proposal: Proposal, t: float) -> Proposal:
+        """The proposal with the current step the proposal hysteresis lets through (``settled`` False
+        while no step has been shown yet: it is not published)."""
+        step = self.step_hysteresis.update(proposal.steps[0], t)
+        if not self.step_hysteresis.settled:
+            proposal = replace(proposal, settled=False)
         if step == proposal.steps[0]:
             return proposal
         steps = (step, *(s for s in proposal.steps if s != step))[: len(proposal.steps)]
@@ -250,7 +254,9 @@ class ReasoningEngine:
         """The claim state the operator is shown: an operator label until the verifier has agreed with
         it, then the current (filtered, debounced) visual verdict — insufficient while the claim
         cannot be decided from what the camera sees, even when memory holds it as done."""
-        if not self.config.verify_all_claims or self.memory.label_held(claim_id):
+        if not (self.config.verify_all_claims and self.config.show_visual_verdicts) or self.memory.label_held(
+            claim_id
+        ):
             return self.memory.state(claim_id)
         if self.memory.record(claim_id).source in _LABEL_SOURCES and claim_id not in self.verdicts:
             return self.memory.state(claim_id)
@@ -279,17 +285,22 @@ class ReasoningEngine:
 
     # -- dialogue ----------------------------------------------------------------------------------
     def _open_question(self) -> str | None:
+        """The claim of the confirmation request the operator may be answering: still insufficient,
+        and not superseded by a later response about another claim ("check this: the large gear..."
+        after "is the small gear in?" makes "no, that is wrong" about the large gear)."""
         asked = self.asked_claim
-        if asked is not None and self.memory.state(asked) == ClaimState.INSUFFICIENT:
-            return asked
-        return None
+        if asked is None or self.memory.state(asked) != ClaimState.INSUFFICIENT:
+            return None
+        if self.last_claim is not None and self.last_claim != asked:
+            return None
+        return asked
 
     def resolve_claim(self, part: str | None, *, correcting: bool = False) -> str | None:
         """The step claim a confirmation or correction is about: the part named, else the dialogue.
 
-        Without a part: the claim the assistant asked about, then (for a correction) the claim the
-        last response was about ("no, that is wrong"), then the only pending claim of the current
-        step, then the current step's only claim.
+        Without a part: the claim the assistant asked about (unless a later response was about another
+        claim), then (for a correction) the claim the last response was about ("no, that is wrong"),
+        then the only pending claim of the current step, then the current step's only claim.
         """
         pending = self.pending()
         if part is not None:

@@ -51,6 +51,7 @@ class Proposal:
     step_ids: tuple[str, ...]  # column order of expert_logits (KB step order)
     active_claims: tuple[str, ...]
     counterfactual_claims: tuple[str, ...]
+    settled: bool = True  # False while the proposal hysteresis has not shown any step yet
 
     @property
     def current_step(self) -> str:

@@ -21,7 +21,7 @@ from typing import Any
 
 from assistant.reasoning.config import ResponderConfig
 from assistant.reasoning.responses import IntentLike, Phraser, Response, ResponseKind, SessionView
-from assistant.reasoning.states import ClaimState
+from assistant.reasoning.states import ClaimState, VerdictReason
 from assistant.reasoning.wording import Wording
 from kb import TaskKB
 from protocols import Detection
@@ -89,9 +89,12 @@ class Responder:
 
     def confirm_request(self, claim: str, view: SessionView) -> Response:
         w = self.words
-        hint = w.missing_evidence(view.verdicts.get(claim))
+        verdict = view.verdicts.get(claim)
+        hint = w.missing_evidence(verdict)
         text = f"I can't confirm that {w.desc(claim)}. Is it?"
-        if hint:
+        if verdict is not None and verdict.reason == VerdictReason.MARGIN:
+            text += " " + w.insufficient_reason(claim, verdict)  # it may be the look-alike
+        elif hint:
             text += f" I need {hint}."
         return self._finish(Response(text, "confirm_request", grounded_on=(claim,), claim=claim), view)
 

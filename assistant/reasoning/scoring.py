@@ -22,6 +22,17 @@ blocks the procedure. With the max, g- never exceeds what one clause shows, and 
 b_j (tested).
 
 M_t(c,q) = clip_[0,1](1 - e_tq / role_threshold) with role threshold 0.65 (Eq. view_score).
+
+Clauses a counterfactual claim stands for (``counterfactual_clauses_refute=False``, the live preset):
+when the KB gives a counterfactual family *as a claim* (the look-alike's claim, "the type-6 housing
+is on the fixture"), the refutation that family describes is already in C^-(c): the twin's g+ enters
+the counterfactual margin m_t (Eq. counterfactual_margin), which withholds support. A clause all of
+whose roles belong to such families (an identity clause) is then left out of g-, so "the slot holds
+something that reads as the look-alike" makes the claim insufficient (it may be the twin), never
+contradicted on its own. Why: the detector's twin identity is the least reliable cue (measured on
+simulated sessions: the placed type-5 housing read as type 6 on 39% of its frames, in streaks of
+seconds), and a false contradiction sends the operator back a step; the operator is asked instead.
+With the flag on (the default, the robot-evaluation point) every clause counts in g- as above.
 """
 
 from __future__ import annotations
@@ -34,7 +45,7 @@ from assistant.reasoning.states import ClaimScores
 from kb import TaskKB
 from protocols import Evidence
 
-__all__ = ["ClaimScorer", "missing_role_weight"]
+__all__ = ["ClaimScorer", "counterfactual_claim_roles", "missing_role_weight"]
 
 
 def missing_role_weight(score: float, role_threshold: float = 0.65) -> float:
@@ -52,12 +63,29 @@ class _Clause:
 class _CompiledClaim:
     clauses: tuple[_Clause, ...]
     roles: tuple[str, ...]
+    refuting: tuple[bool, ...]  # per clause: does it count in g-
+
+
+def counterfactual_claim_roles(kb: TaskKB, claim_id: str) -> frozenset[str]:
+    """Roles of the counterfactual families the KB gives as claims for ``claim_id`` (module docstring)."""
+    roles: set[str] = set()
+    for cf in kb.claim(claim_id).counterfactuals:
+        if cf.claim:
+            roles.update(r for r, w in kb.counterfactual_families.get(cf.family, {}).items() if w > 0)
+    return frozenset(roles)
 
 
 class ClaimScorer:
     """Pre-compiles every KB claim's clauses once, then scores claims from evidence in microseconds."""
 
-    def __init__(self, kb: TaskKB, *, epsilon: float = 1e-4, role_threshold: float = 0.65) -> None:
+    def __init__(
+        self,
+        kb: TaskKB,
+        *,
+        epsilon: float = 1e-4,
+        role_threshold: float = 0.65,
+        counterfactual_clauses_refute: bool = True,
+    ) -> None:
         self._eps = epsilon
         self._log_eps = math.log(epsilon)
         self._role_threshold = role_threshold
@@ -68,7 +96,11 @@ class ClaimScorer:
                 _Clause(cl.weight / total, tuple((role, a) for role, a in cl.roles.items() if a > 0))
                 for cl in claim.clauses
             )
-            self._claims[claim.id] = _CompiledClaim(clauses, tuple(claim.roles()))
+            by_claim = () if counterfactual_clauses_refute else counterfactual_claim_roles(kb, claim.id)
+            refuting = tuple(not (by_claim and all(r in by_claim for r, _ in cl.roles)) for cl in clauses)
+            if not any(refuting):  # a claim of identity clauses only keeps them all
+                refuting = tuple(True for _ in clauses)
+            self._claims[claim.id] = _CompiledClaim(clauses, tuple(claim.roles()), refuting)
 
     def roles(self, claim_id: str) -> tuple[str, ...]:
         return self._claims[claim_id].roles
@@ -91,7 +123,7 @@ class ClaimScorer:
         g_minus = 0.0
         clause_plus: list[float] = []
         clause_minus: list[float] = []
-        for clause in compiled.clauses:
+        for clause, refutes in zip(compiled.clauses, compiled.refuting, strict=True):
             log_keep_plus = 0.0  # log prod_q (1 - e s)^a
             log_keep_minus = 0.0
             for role, a in clause.roles:
@@ -104,7 +136,7 @@ class ClaimScorer:
             clause_plus.append(sigma_plus)
             clause_minus.append(sigma_minus)
             log_g_plus += clause.weight * (math.log(sigma_plus) if sigma_plus > eps else log_eps)
-            if sigma_minus > g_minus:
+            if refutes and sigma_minus > g_minus:
                 g_minus = sigma_minus
         threshold = self._role_threshold
         missing = {role: min(1.0, max(0.0, 1.0 - e / threshold)) for role, e in scores.items()}

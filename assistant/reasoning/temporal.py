@@ -187,8 +187,18 @@ class StateDebouncer:
     def shown(self, claim: str) -> ClaimState:
         return self._shown.get(claim, ClaimState.INSUFFICIENT)
 
-    def update(self, claim: str, decided: ClaimState) -> ClaimState:
+    def update(self, claim: str, decided: ClaimState, visual_support: bool = False) -> ClaimState:
+        """The state to show after a frame decided ``decided``. ``visual_support``: the image showed
+        support that the verifier withheld for an unverified prerequisite; such a frame counts
+        towards the support count (the dwell is about what the camera sees) but is never shown as
+        supported, so a chain of steps seen done settles one frame after another, not one dwell
+        after another."""
         shown = self.shown(claim)
+        if visual_support and decided != ClaimState.SUPPORTED and shown == ClaimState.INSUFFICIENT:
+            cand, n = self._candidate.get(claim, (ClaimState.SUPPORTED, 0))
+            n = n + 1 if cand == ClaimState.SUPPORTED else 1
+            self._candidate[claim] = (ClaimState.SUPPORTED, n)
+            return shown
         if decided == shown:
             self._candidate.pop(claim, None)
             return shown
@@ -211,33 +221,50 @@ class StateDebouncer:
 
 
 class StepHysteresis:
-    """Proposal hysteresis: the shown current step changes only after another step led N frames.
+    """Proposal hysteresis: the shown current step changes only after another step led long enough.
 
-    The first step ever proposed is shown at once. A step that stops leading before ``frames``
-    consecutive frames restarts the count, so a one-frame flicker of the proposal never reaches the
-    operator.
+    A new leader is shown once it has led ``frames`` consecutive frames **and** ``dwell_s`` seconds of
+    capture time; a step that stops leading before that restarts the count, so a flicker of the
+    proposal, or a step the proposal only passes through while it catches up with work already done
+    (step 1, step 2, step 3 within a second), never reaches the operator. With ``dwell_s`` > 0 the
+    first step needs the dwell too (until then nothing is shown: :attr:`settled` is False and
+    :meth:`update` returns the leader for internal use); with ``dwell_s`` = 0 the first step is shown
+    at once.
     """
 
-    def __init__(self, frames: int) -> None:
+    def __init__(self, frames: int, dwell_s: float = 0.0) -> None:
         if frames < 1:
             raise ValueError(f"frames must be >= 1, got {frames}")
+        if dwell_s < 0.0:
+            raise ValueError(f"dwell_s must be >= 0, got {dwell_s}")
         self.frames = frames
+        self.dwell_s = dwell_s
         self.shown: str | None = None
-        self._candidate: tuple[str, int] | None = None
+        self._candidate: tuple[str, int, float] | None = None  # step, frames led, leading since
+
+    @property
+    def settled(self) -> bool:
+        """True once a step is shown."""
+        return self.shown is not None
 
     def force(self, step: str) -> None:
         """Show ``step`` now (an operator label moved the procedure on: not a flicker)."""
         self.shown, self._candidate = step, None
 
-    def update(self, leader: str) -> str:
-        if self.shown is None or leader == self.shown:
+    def update(self, leader: str, t: float = 0.0) -> str:
+        """The step to show after a frame at capture time ``t`` (seconds) whose leader is ``leader``."""
+        if leader == self.shown or (self.shown is None and self.dwell_s == 0.0):
             self.shown = leader
             self._candidate = None
             return leader
-        cand, n = self._candidate if self._candidate is not None else (leader, 0)
-        n = n + 1 if cand == leader else 1
-        if n >= self.frames:
+        if self._candidate is not None and self._candidate[0] == leader:
+            _, n, since = self._candidate
+            n += 1
+        else:
+            n, since = 1, t
+        need_frames = 1 if self.shown is None else self.frames
+        if n >= need_frames and t - since >= self.dwell_s:
             self.shown, self._candidate = leader, None
         else:
-            self._candidate = (leader, n)
-        return self.shown
+            self._candidate = (leader, n, since)
+        return self.shown if self.shown is not None else leader

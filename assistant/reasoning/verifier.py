@@ -9,7 +9,9 @@ For an active claim c with support g+, contradiction g- (``scoring.py``) and mem
    the visual conditions hold but a prerequisite is not yet verified, support is withheld
    (insufficient, reason ``prerequisite_unverified``).
 4. Otherwise insufficient (reasons ``counterfactual_margin``, ``conflicting_evidence``,
-   ``weak_evidence``), with the missing-role weights M_t(c,q) saying what to look for.
+   ``weak_evidence``), with the missing-role weights M_t(c,q) saying what to look for. The reason is
+   ``counterfactual_margin`` also when g+ fails but a counterfactual *claim* reaches tau+ and beats
+   the claim (m_t < tau_m): the evidence shows the look-alike, which is what the operator is told.
 
 Counterfactual margin (Eq. counterfactual_margin): m = g+(c) - max_{c' in C^-(c)} g+(c'). C^-(c) holds
 the KB's counterfactual *claims*; counterfactuals that the KB gives only as descriptions (and a claim
@@ -60,7 +62,12 @@ class Verifier:
     def __init__(self, kb: TaskKB, config: VerifierConfig | None = None) -> None:
         self.kb = kb
         self.config = config or VerifierConfig()
-        self.scorer = ClaimScorer(kb, epsilon=self.config.epsilon, role_threshold=self.config.role_threshold)
+        self.scorer = ClaimScorer(
+            kb,
+            epsilon=self.config.epsilon,
+            role_threshold=self.config.role_threshold,
+            counterfactual_clauses_refute=self.config.counterfactual_clauses_refute,
+        )
         self._prereq = {c.id: prerequisite_claims(kb, c.id) for c in kb.claims}
         self._cf_claims: dict[str, tuple[str, ...]] = {}
         self._negation: dict[str, bool] = {}
@@ -151,8 +158,8 @@ class Verifier:
                     **common,
                 )
             return Verdict(state=ClaimState.SUPPORTED, reason=VerdictReason.SUPPORTED, **common)
-        if visual:
-            reason = VerdictReason.MARGIN
+        if visual or (cf_id is not None and cf_value >= cfg.tau_support and m < cfg.tau_margin):
+            reason = VerdictReason.MARGIN  # a counterfactual claim (the look-alike) explains it better
         elif g_plus >= cfg.tau_support or g_minus >= cfg.tau_contradiction:
             reason = VerdictReason.CONFLICT
         else:

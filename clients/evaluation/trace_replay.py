@@ -182,7 +182,11 @@ def _evidence_source(
             if ev is None:
                 continue
             dets = identity.update(list(ev.detections), {t.track_id for t in ev.tracks})
-            near = bool(options.slot_near_target)
+            near = (
+                PerceptionConfig().slot_near_target
+                if options.slot_near_target is None
+                else options.slot_near_target
+            )
             claims = {c.id: claim_role_evidence(kb, c.id, dets, slot_near_target=near) for c in kb.claims}
             yield t_ns, jpeg, ev.model_copy(update={"claims": claims, "detections": dets})
         return
@@ -297,7 +301,7 @@ def replay_recording(
             update = engine.on_evidence(evidence)
             proposal = update.proposal
             key = (proposal.current_step, tuple(proposal.active_claims))
-            if key != last_step:
+            if proposal.settled and key != last_step:
                 last_step = key
                 emit.event(Topic.REASONING_PROPOSAL, StepProposalEvent, t_ns, t_ns=t_ns, step=proposal.current_step,
                            top_k=[StepProbability(step=s, p=float(proposal.probabilities[s]))

@@ -232,10 +232,12 @@ def test_warn_once_per_contradiction_episode() -> None:
 
 def test_verify_all_claims_shows_hidden_work_as_insufficient_but_remembers_it() -> None:
     kb = gearbox()
-    config = ReasoningConfig.live().model_copy(update={"verify_all_claims": True})
+    config = ReasoningConfig.live().model_copy(
+        update={"verify_all_claims": True, "show_visual_verdicts": True}
+    )
     engine = ReasoningEngine(kb, config)
     both = holding(kb, "housing_placed") | holding(kb, "small_gear_inserted")
-    t = _frames(engine, 0.0, 8, both)
+    t = _frames(engine, 0.0, 12, both)
     assert engine.memory.step_complete("S2")  # both steps settle on the same frames, in KB order
     t = _frames(engine, t, 15, holding(kb, "housing_placed"))  # the gear is hidden
     assert engine.memory.state("small_gear_inserted") == ClaimState.SUPPORTED
@@ -289,3 +291,38 @@ def test_view_direction_words(azimuth: float | None, elevation: float, words: st
     from assistant.reasoning.wording import Wording
 
     assert Wording.view_direction(azimuth, elevation) == words
+
+
+def test_a_later_warning_supersedes_an_open_question_for_a_bare_correction() -> None:
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    weak = {"small_gear_inserted": {"identity_disambiguation": (0.9, 0.9), "insertion": (0.1, 0.5)}}
+    t = 0.0
+    for _ in range(12):  # the small gear stays undecided: the operator is asked about it
+        t += 0.25
+        engine.on_evidence(evidence(t, weak))
+    assert engine.intent_context()["asked_claim"] == "small_gear_inserted"
+    warnings = []
+    for _ in range(8):  # then the large gear is seen on the wrong shaft: "check this: ..."
+        t += 0.25
+        update = engine.on_evidence(evidence(t, weak | refuted(kb, "large_gear_inserted")))
+        warnings += [r for r in update.responses if r.kind == "warning"]
+    assert [r.claim for r in warnings] == ["large_gear_inserted"]
+    assert engine.intent_context()["asked_claim"] is None
+    intent, _ = say(engine, "No, that is wrong.", t + 1.0)
+    assert intent.name == "correct" and intent.slots.claim == "large_gear_inserted"
+    assert engine.memory.state("large_gear_inserted") == C
+    assert engine.memory.state("small_gear_inserted") == INS  # the question's claim is untouched
+
+
+def test_live_preset_verifies_every_claim_and_shows_memory() -> None:
+    kb = gearbox()
+    engine = ReasoningEngine(kb, ReasoningConfig.live())
+    both = holding(kb, "housing_placed") | holding(kb, "small_gear_inserted")
+    t = _frames(engine, 0.0, 7, both)
+    assert engine.memory.state("housing_placed") == INS  # support must hold for 8 frames
+    t = _frames(engine, t, 5, both)
+    assert engine.memory.step_complete("S2")  # two steps settle together, whatever was proposed
+    t = _frames(engine, t, 15, holding(kb, "housing_placed"))  # the gear is hidden
+    assert engine.shown_state("small_gear_inserted") == S  # verified work stays shown as done

@@ -97,3 +97,22 @@ def test_more_support_never_lowers_g_plus(e: float, s: float, bump: float) -> No
     hi = scorer.score("small_gear_inserted", evidence(claims={"small_gear_inserted": more}))
     assert hi.g_plus >= lo.g_plus - 1e-12
     assert hi.g_minus <= lo.g_minus + 1e-12
+
+
+def test_clauses_a_counterfactual_claim_stands_for_can_be_left_out_of_g_minus() -> None:
+    from assistant.reasoning.scoring import counterfactual_claim_roles
+
+    kb = gearbox()
+    assert counterfactual_claim_roles(kb, "cover_seated") == {
+        "identity_disambiguation",
+        "claim_disambiguation",
+    }
+    wrong_identity = {"identity_disambiguation": (0.9, 0.05), "claim_disambiguation": (0.9, 0.05),
+                      "gap_visibility": (0.9, 0.9), "boundary_alignment": (0.8, 0.9)}  # fmt: skip
+    ev = evidence(claims={"cover_seated": wrong_identity})
+    every = ClaimScorer(kb).score("cover_seated", ev)
+    seating_only = ClaimScorer(kb, counterfactual_clauses_refute=False).score("cover_seated", ev)
+    assert every.g_minus == pytest.approx(every.clause_contradiction[0]) and every.g_minus > 0.8
+    assert seating_only.g_minus == pytest.approx(seating_only.clause_contradiction[1])
+    assert seating_only.g_minus < 0.2
+    assert seating_only.g_plus == pytest.approx(every.g_plus)  # support is unchanged

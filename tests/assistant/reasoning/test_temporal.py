@@ -127,3 +127,32 @@ def test_step_hysteresis_ignores_a_flicker_and_follows_a_lasting_change() -> Non
     assert h.update("S2") == "S2"  # third consecutive frame
     h.force("S4")
     assert h.shown == "S4" and h.update("S4") == "S4"
+
+
+def test_step_hysteresis_dwell_needs_the_leader_for_seconds_not_frames() -> None:
+    from assistant.reasoning.temporal import StepHysteresis
+
+    h = StepHysteresis(1, dwell_s=1.0)
+    # the first step waits for the dwell too: nothing is shown while the proposal catches up
+    assert h.update("S1", 0.0) == "S1" and not h.settled
+    assert h.update("S2", 0.3) == "S2" and not h.settled  # passing through S1 restarted the count
+    assert h.update("S2", 1.2) == "S2" and not h.settled  # 0.9 s of S2
+    assert h.update("S2", 1.3) == "S2" and h.settled and h.shown == "S2"
+    # a later change: S3 for 0.5 s, a flicker back to S2, then S3 for a full second
+    assert [h.update("S3", t) for t in (2.0, 2.5)] == ["S2", "S2"]
+    assert h.update("S2", 2.6) == "S2"
+    assert h.update("S3", 2.7) == "S2"
+    assert h.update("S3", 3.7) == "S3"
+    with pytest.raises(ValueError):
+        StepHysteresis(1, dwell_s=-1.0)
+
+
+def test_withheld_visual_support_counts_towards_the_support_dwell_but_is_never_shown() -> None:
+    from assistant.reasoning.temporal import StateDebouncer
+
+    d = StateDebouncer(3, 1, 1)
+    withheld = [d.update("gear", ClaimState.INSUFFICIENT, visual_support=True) for _ in range(5)]
+    assert withheld == [ClaimState.INSUFFICIENT] * 5  # the prerequisite is not verified yet
+    assert d.update("gear", ClaimState.SUPPORTED) == ClaimState.SUPPORTED  # verified: shown at once
+    fresh = StateDebouncer(3, 1, 1)
+    assert fresh.update("gear", ClaimState.SUPPORTED) == ClaimState.INSUFFICIENT  # no head start

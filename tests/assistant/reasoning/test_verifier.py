@@ -219,3 +219,33 @@ def test_one_shot_verification_for_the_robot() -> None:
     assert withheld.reason == VerdictReason.PREREQUISITE_UNVERIFIED
     with pytest.raises(KeyError):
         verify_claim(gearbox(), "nope", ev)
+
+
+def _twin_in_slot() -> dict[str, dict[str, tuple[float, float]]]:
+    """The housing is on the fixture (presence cues hold) but reads as its look-alike."""
+    kb = gearbox()
+    roles = all_roles(kb, "housing_placed", 0.8, 0.8)
+    roles |= {"identity_disambiguation": (0.8, 0.03), "claim_disambiguation": (0.75, 0.03)}
+    twin = all_roles(kb, "housing_t6_placed", 0.8, 0.8)
+    twin |= {"identity_disambiguation": (0.8, 0.97), "claim_disambiguation": (0.75, 0.97)}
+    return {"housing_placed": roles, "housing_t6_placed": twin}
+
+
+def test_live_point_lets_a_look_alike_withhold_support_but_not_contradict() -> None:
+    ev = evidence(claims=_twin_in_slot())
+    robot = Verifier(gearbox(), VerifierConfig.robot_evaluation()).verify("housing_placed", ev, {})
+    assert robot.state == C  # the robot-evaluation point: the identity clause refutes
+    live = Verifier(gearbox(), VerifierConfig.live()).verify("housing_placed", ev, {})
+    assert live.state == INS and live.reason == VerdictReason.MARGIN
+    assert live.strongest_counterfactual == "housing_t6_placed"  # "it may be the type six housing"
+    assert live.g_minus < 0.45 < robot.g_minus
+
+
+def test_live_point_still_contradicts_on_the_clauses_no_counterfactual_claim_covers() -> None:
+    kb = gearbox()
+    roles = all_roles(kb, "housing_placed", 0.8, 0.9)
+    roles |= {"containment": (0.9, 0.02), "contact": (0.9, 0.02)}  # the right housing, not on the fixture
+    verdict = Verifier(kb, VerifierConfig.live()).verify(
+        "housing_placed", evidence(claims={"housing_placed": roles}), {}
+    )
+    assert verdict.state == C and verdict.reason == VerdictReason.CONTRADICTED
