@@ -138,7 +138,7 @@ class Session:
 
     def _build_processors(self) -> None:
         svc, out, engine, clock = self.svc, self.output, self.engine, self.clock
-        self.board = ClaimBoard(self.kb, engine.memory, out, out)
+        self.board = ClaimBoard(self.kb, engine.memory, out, out, engine.shown_state)
         self.recorder = SupervisionRecorder(self.kb, engine.memory, out)
         self.responses = ResponseSender(engine, self.board, out, out, self.metrics, clock)
         self.deficits = DeficitProcessor(

@@ -1,7 +1,8 @@
 """The claim states the operator has been shown, and the ``claim.state`` events that change them.
 
-A ``claim.state`` event goes out when the state memory holds for a claim differs from the state the
-client was last told: on the first verdict of a claim (``previous`` is None), and whenever a
+A ``claim.state`` event goes out when the state the operator should be shown (``state_of``: the
+engine's ``shown_state``, by default the memory state) differs from the state the client was last
+told: on the first verdict of a claim (``previous`` is None), and whenever a
 verdict, an operator label or a robot result moves it. The same events are traced on
 ``/reasoning/claims``, each with the ``source`` of the change (``vision``, ``operator``, ``robot``);
 the per-frame verdicts, changed or not, are the supervision recorder's.
@@ -9,14 +10,14 @@ the per-frame verdicts, changed or not, are the supervision recorder's.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from types import MappingProxyType
 from typing import Any
 
 from assistant.processors.ports import EventSink, TraceSink
 from assistant.processors.supervision import shown_source
 from assistant.reasoning.memory import Memory
-from assistant.reasoning.states import Verdict
+from assistant.reasoning.states import ClaimState, Verdict
 from kb import TaskKB
 from protocols import ClaimStateEvent, ClaimVerdict, Topic
 
@@ -43,9 +44,17 @@ def wire_verdict(verdict: Verdict | None, state: str, claim: str) -> ClaimVerdic
 
 
 class ClaimBoard:
-    def __init__(self, kb: TaskKB, memory: Memory, events: EventSink, trace: TraceSink) -> None:
+    def __init__(
+        self,
+        kb: TaskKB,
+        memory: Memory,
+        events: EventSink,
+        trace: TraceSink,
+        state_of: Callable[[str], ClaimState] | None = None,
+    ) -> None:
         self.kb = kb
         self.memory = memory
+        self.state_of = state_of or memory.state
         self.events = events
         self.trace = trace
         self._shown: dict[str, str] = {}
@@ -56,8 +65,8 @@ class ClaimBoard:
         return MappingProxyType(self._shown)
 
     async def show(self, claim: str, verdict: Verdict | None, t_ns: int) -> bool:
-        """Tell the client the claim's memory state if it differs from what it was told; True if sent."""
-        state = self.memory.state(claim).value
+        """Tell the client the claim's shown state if it differs from what it was told; True if sent."""
+        state = self.state_of(claim).value
         previous = self._shown.get(claim)
         if state == previous:
             return False
@@ -86,7 +95,7 @@ class ClaimBoard:
         moved = [
             c
             for c in self.kb.step_claims()
-            if (c in self._shown or c in wanted) and self.memory.state(c).value != self._shown.get(c)
+            if (c in self._shown or c in wanted) and self.state_of(c).value != self._shown.get(c)
         ]
         for claim in moved:
             await self.show(claim, verdicts.get(claim), t_ns)

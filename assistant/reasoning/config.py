@@ -22,7 +22,7 @@ evaluation re-selects them on inner folds anyway.
 
 from __future__ import annotations
 
-from typing import Self
+from typing import Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -136,9 +136,13 @@ class ReasoningConfig(_Config):
     hysteresis: HysteresisConfig = Field(default_factory=HysteresisConfig)
     # Verify every step claim on every frame (True) or only the proposal's active claims (False).
     verify_all_claims: bool = False
-    # With verify_all_claims: show the current visual verdict (True; insufficient while hidden) or
-    # the memory state (False; work once verified stays shown as done).
-    show_visual_verdicts: bool = True
+    # With verify_all_claims, what the operator is shown (``ReasoningEngine.shown_state``):
+    # "visual" the current debounced verdict; "memory" the memory state (work once verified stays
+    # shown as done); "memory_in_view" the memory state, except a supported claim whose every role
+    # cue is hidden (e_tq < hidden_role_score for all its roles) is shown insufficient (a missing
+    # part is evidence, a hidden one is not: contradictions stay shown).
+    shown: Literal["visual", "memory", "memory_in_view"] = "visual"
+    hidden_role_score: float = Field(default=0.2, ge=0.0, le=1.0)
     # Warn about a contradicted claim once until it is supported or labelled (no nagging when a
     # released contradiction is seen again).
     warn_once: bool = False
@@ -156,15 +160,16 @@ class ReasoningConfig(_Config):
         """The live assistant: tuned verifier point, contradictions released when the claim is hidden
         again, one warning per contradiction episode, hysteresis of 3 frames on contradiction and on
         falling back to insufficient, 8 frames on support, and a proposed step shown only after it
-        led for 3 frames and 1.5 s; every step claim verified on every frame (memory shown), so
-        work that is visible settles whatever step is proposed. Tuned on seeds 100-104 with
+        led for 3 frames and 1.5 s; every step claim verified on every frame, so work that is visible
+        settles whatever step is proposed, and the memory state shown except verified work whose
+        every cue is hidden (shown insufficient, still done in memory). Tuned on seeds 100-104 with
         ``evaluate live --rescore`` (figures in the evaluation report)."""
         return cls(
             verifier=VerifierConfig.live(),
             release_contradictions=True,
             warn_once=True,
             verify_all_claims=True,
-            show_visual_verdicts=False,
+            shown="memory_in_view",
             hysteresis=HysteresisConfig(
                 support_frames=8,
                 contradiction_frames=3,

@@ -251,15 +251,21 @@ class ReasoningEngine:
         return replace(proposal, steps=steps, active_claims=active, counterfactual_claims=cfs)
 
     def shown_state(self, claim_id: str) -> ClaimState:
-        """The claim state the operator is shown: an operator label until the verifier has agreed with
-        it, then the current (filtered, debounced) visual verdict — insufficient while the claim
-        cannot be decided from what the camera sees, even when memory holds it as done."""
-        if not (self.config.verify_all_claims and self.config.show_visual_verdicts) or self.memory.label_held(
-            claim_id
-        ):
+        """The claim state the operator is shown (``ReasoningConfig.shown``): an operator label until
+        the verifier has agreed with it; then with ``visual`` the current (filtered, debounced)
+        verdict, with ``memory`` the memory state, with ``memory_in_view`` the memory state while
+        any role cue of the claim is in view and insufficient while all are hidden (work once done
+        stays done in memory, but is not shown as seen when it cannot be seen)."""
+        cfg = self.config
+        if not cfg.verify_all_claims or cfg.shown == "memory" or self.memory.label_held(claim_id):
             return self.memory.state(claim_id)
         if self.memory.record(claim_id).source in _LABEL_SOURCES and claim_id not in self.verdicts:
             return self.memory.state(claim_id)
+        if cfg.shown == "memory_in_view":
+            scores = self.scores.get(claim_id)
+            state = self.memory.state(claim_id)
+            hidden = scores is None or all(e < cfg.hidden_role_score for e in scores.role_scores.values())
+            return ClaimState.INSUFFICIENT if hidden and state == ClaimState.SUPPORTED else state
         return self.debouncer.shown(claim_id)
 
     def _dwell_requests(self, t: float, settled_claim: str | None = None) -> Response | None:

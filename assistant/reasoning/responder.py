@@ -151,7 +151,7 @@ class Responder:
             if verdict is not None and not verdict.admissible and verdict.blocking:
                 pre = verdict.blocking[0]
                 pre_step = self.kb.step_of_claim(pre)
-                fix = f" Fix {pre_step.name.lower()} first." if pre_step is not None else ""
+                fix = f" {pre_step.name} first." if pre_step is not None else ""  # "Place the housing first."
                 text = f"Hold on: it does not look like {w.desc(pre)}.{fix}"
                 return self._finish(Response(text, "warning", None, (claim, pre), claim=claim), view)
             text = f"Check this: it does not look like {w.desc(claim)}{w.contradiction_detail(verdict)}."

@@ -18,6 +18,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from clients.glasses import SimSessionSource, StreamConfig, stream_recording
 from clients.sim import ensure_session
+from kb import load_kb, shipped_task
 from protocols import TRACE_FORMAT_VERSION, Topic
 from protocols.traces import TraceRecord, read_trace
 from tests.helpers.service import running_service
@@ -56,7 +57,7 @@ def test_voice_labels_are_feedback_and_validity_records(streamed) -> None:
     assert all(v.t_ns == feedback_at[(v.utterance_id, v.claim)] for v in validity)  # exact join keys
 
 
-def test_every_evaluated_frame_has_a_verdict_for_every_active_claim(streamed) -> None:
+def test_every_evaluated_frame_has_a_verdict_for_every_step_claim(streamed) -> None:
     _, records = streamed
     proposals = sorted(
         ((r.publish_time_ns, r.message) for r in records if r.topic == Topic.REASONING_PROPOSAL),
@@ -67,9 +68,11 @@ def test_every_evaluated_frame_has_a_verdict_for_every_active_claim(streamed) ->
         verdicts[v.t_ns].add(v.claim)
     frames = [z.t_ns for z in _of(records, Topic.PERCEPTION_EVIDENCE)]
     assert len(frames) >= 20 and proposals
-    for t_ns in frames:
-        active = [p for t, p in proposals if t <= t_ns][-1].active_claims
-        assert verdicts[t_ns] == set(active), t_ns
+    step_claims = set(load_kb(shipped_task("gearbox")).step_claims())
+    for t_ns in frames:  # the live preset verifies every step claim, whatever step is proposed
+        assert verdicts[t_ns] == step_claims, t_ns
+    for _, p in proposals:
+        assert set(p.active_claims) <= step_claims
     sources = {v.source for v in _of(records, Topic.REASONING_VERDICTS)}
     assert {"vision", "operator"} <= sources  # the demo's spoken labels set shown states too
 

@@ -59,11 +59,14 @@ def test_frames_give_step_proposal_and_claim_states(service: RunningService, fra
     async def scenario():
         async with connect(service.ws) as ws:
             await recv_until(ws, lambda e: e.type == "session.created")
-            sender = asyncio.create_task(_send_frames(ws, jpeg, pose, 15, 10**9))
-            events = await recv_until(ws, lambda e: e.type == "claim.state", timeout=30)
+            # 25 frames at 10 fps: the live proposal dwell (1.5 s) shows the first step after 1.5 s
+            sender = asyncio.create_task(_send_frames(ws, jpeg, pose, 25, 10**9))
+            events = await recv_until(ws, lambda e: e.type == "step.proposal", timeout=30)
             await sender
             await send_json(ws, type="text.query", text="what step am I on")
-            events += await recv_until(ws, lambda e: e.type == "response", timeout=10)
+            events += await recv_until(
+                ws, lambda e: e.type == "response" and e.intent == "current_step", timeout=10
+            )
             return events
 
     events = run(scenario())
@@ -72,7 +75,8 @@ def test_frames_give_step_proposal_and_claim_states(service: RunningService, fra
     probs = [p.p for p in proposal.top_k]
     assert probs and probs == sorted(probs, reverse=True) and proposal.top_k[0].step == "S1"
     state = next(e for e in events if e.type == "claim.state")
-    sent = {10**9 + int(i * 1e9 / 10.0) for i in range(15)}
+    sent = {10**9 + int(i * 1e9 / 10.0) for i in range(25)}
+    assert proposal.t_ns - min(sent) >= 1.5e9  # not before the dwell
     assert state.claim in proposal.active_claims and state.t_ns in sent  # on the frame's capture clock
     assert state.g_plus is not None and 0.0 <= state.g_plus <= 1.0
     assert {e.session for e in events} == {events[0].session}

@@ -21,20 +21,27 @@ def _evidence(analyzer, rendered, view: str, n: int, session: str) -> list:
         analyzer.forget(session)
 
 
-def test_every_frame_gets_a_verdict_record_per_active_claim(tmp_path: Path, analyzer, rendered) -> None:
+def test_every_frame_gets_a_verdict_record_per_verified_claim(tmp_path: Path, analyzer, rendered) -> None:
     frames = _evidence(analyzer, rendered, "housing", 6, "verif-a")
 
     async def scenario():
         h = Harness(tmp_path)
         w = wire(h)
         updates = [await w.verification.process_evidence(z) for z in frames]
+        unsettled = len(h.events("step.proposal"))
+        later = frames[-1].model_copy(update={"t_ns": frames[-1].t_ns + 2 * 10**9})
+        updates.append(await w.verification.process_evidence(later))  # the step has led for 2 s
+        frames.append(later)
         await h.finish()
-        return h, updates
+        return h, updates, unsettled
 
-    h, updates = asyncio.run(scenario())
+    h, updates, unsettled = asyncio.run(scenario())
+    assert unsettled == 0  # the live proposal dwell (1.5 s): no step shown during the first 0.5 s
     verdicts = h.records(Topic.REASONING_VERDICTS)
     per_frame = Counter(r.message.t_ns for r in verdicts)
-    assert per_frame == {z.t_ns: len(u.proposal.active_claims) for z, u in zip(frames, updates, strict=True)}
+    # the live preset verifies every step claim on every frame, not only the proposal's
+    assert per_frame == {z.t_ns: len(u.verdicts) for z, u in zip(frames, updates, strict=True)}
+    assert all(len(u.verdicts) == len(h.kb.step_claims()) for u in updates)
     assert all(r.publish_time_ns == r.message.t_ns for r in verdicts)
     for r in verdicts:  # the evidence snapshot carries the missing weights M_t(c,q) and the camera angles
         m = r.message

@@ -325,4 +325,13 @@ def test_live_preset_verifies_every_claim_and_shows_memory() -> None:
     t = _frames(engine, t, 5, both)
     assert engine.memory.step_complete("S2")  # two steps settle together, whatever was proposed
     t = _frames(engine, t, 15, holding(kb, "housing_placed"))  # the gear is hidden
-    assert engine.shown_state("small_gear_inserted") == S  # verified work stays shown as done
+    assert engine.memory.state("small_gear_inserted") == S  # verified work stays done ...
+    assert engine.shown_state("small_gear_inserted") == INS  # ... but is not shown as seen
+    assert engine.shown_state("housing_placed") == S
+    seen_again = holding(kb, "housing_placed") | {"small_gear_inserted": {"insertion": (0.5, 0.5)}}
+    _frames(engine, t, 1, seen_again)  # a cue of the gear in view again: memory is shown
+    assert engine.shown_state("small_gear_inserted") == S
+    memory_only = ReasoningEngine(kb, ReasoningConfig.live().model_copy(update={"shown": "memory"}))
+    t = _frames(memory_only, 0.0, 12, both)
+    _frames(memory_only, t, 15, holding(kb, "housing_placed"))
+    assert memory_only.shown_state("small_gear_inserted") == S

@@ -155,6 +155,33 @@ def test_confirm_request_names_missing_cues() -> None:
     assert kb.role_descriptions["gap_visibility"] in r.text
 
 
+def test_confirm_request_names_the_look_alike_when_it_explains_the_view_better() -> None:
+    from assistant.reasoning import VerifierConfig
+
+    kb = gearbox()
+    m = Memory(kb)
+    roles = all_roles(kb, "housing_placed", 0.8, 0.8)
+    roles |= {"identity_disambiguation": (0.8, 0.03), "claim_disambiguation": (0.75, 0.03)}
+    twin = all_roles(kb, "housing_t6_placed", 0.8, 0.8) | {"identity_disambiguation": (0.8, 0.97)}
+    ev = evidence(claims={"housing_placed": roles, "housing_t6_placed": twin})
+    verdicts = Verifier(kb, VerifierConfig.live()).verify_all(["housing_placed"], ev, m.states)
+    assert verdicts["housing_placed"].state == INS
+    r = Responder(kb).confirm_request("housing_placed", view_of(kb, m, ev, verdicts))
+    assert r.kind == "confirm_request" and "Is it?" in r.text
+    assert "tell it apart from the type six housing" in r.text  # the KB's name of the look-alike
+    assert kb.role_descriptions["identity_disambiguation"] in r.text
+
+
+def test_a_blocked_claim_warning_names_the_step_to_do_first() -> None:
+    kb = gearbox()
+    m = Memory(kb)
+    m.apply_label("housing_placed", C, 1.0, 0.0)
+    verdicts = Verifier(kb).verify_all(["small_gear_inserted"], evidence(), m.states)
+    r = Responder(kb).on_change("small_gear_inserted", INS, C, view_of(kb, m, None, verdicts))
+    assert r is not None and r.kind == "warning"
+    assert r.text.endswith("Place the housing first.") and "Fix " not in r.text
+
+
 def test_phraser_hook_rephrases_but_falls_back_on_failure() -> None:
     kb = bracket()
     m = Memory(kb)
