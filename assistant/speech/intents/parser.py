@@ -47,6 +47,7 @@ from assistant.speech.intents.vocabulary import (
     GENERIC_STATE,
     HEDGE_PHRASES,
     HELP_WORDS,
+    LEAD_PHRASES,
     MANNER_NEGATIVE,
     MANNER_NEGATIVE_PHRASES,
     MANNER_POSITIVE,
@@ -72,12 +73,22 @@ _LABELS = ("part_query", "where_part", "confirm", "correct", "claim_status")
 # A negative manner word the recogniser may split into a positive one ("incorrectly" -> "in correctly").
 _SPLIT_NEGATIVES = ("in correctly", "in correct")
 _IMPERATIVES = frozenset({"identify", "tell", "describe", "explain", "name", "show", "give"})
+_WHETHER = frozenset({"whether"})
 _LOOK_VERBS = frozenset({"look", "looks", "seem", "seems", "appear", "appears"})
 
 
 def _has_phrase(norm: str, phrases: tuple[str, ...]) -> bool:
     padded = f" {norm} "
     return any(f" {p} " in padded for p in phrases)
+
+
+def _lead_phrase(words: list[str]) -> int:
+    """Words of a floor-holding lead phrase ("hang on") that opens ``words`` (0 if none)."""
+    for phrase in LEAD_PHRASES:
+        n = len(phrase.split())
+        if " ".join(words[:n]) == phrase:
+            return n
+    return 0
 
 
 def _unhedged(norm: str) -> str:
@@ -116,11 +127,23 @@ def polarity(norm: str, names: frozenset[str] = frozenset()) -> Polarity:
     for phrase in POSITIVE_NEGATIONS:
         norm = f" {norm} ".replace(f" {phrase} ", " ").strip()
     tokens = norm.split()
-    if any(in_vocab(t, MANNER_NEGATIVE) for t in tokens) or _has_phrase(norm, MANNER_NEGATIVE_PHRASES):
+    if any(_negative_manner(t) for t in tokens) or _has_phrase(norm, MANNER_NEGATIVE_PHRASES):
         return "negative"
     if any(t in NEGATION and t != "no" for t in tokens) or "no longer" in norm:
         return "negative"
     return "positive"
+
+
+def _negative_manner(token: str) -> bool:
+    """A negative manner word, or a slip of one that is not nearer a positive one ("correectly" is
+    "correctly", a letter away, not "incorrectly", two away)."""
+    if token in MANNER_NEGATIVE:
+        return True
+    if token in MANNER_POSITIVE or not in_vocab(token, MANNER_NEGATIVE):
+        return False
+    near_neg = max(fuzz.ratio(token, w) for w in MANNER_NEGATIVE)
+    near_pos = max((fuzz.ratio(token, w) for w in MANNER_POSITIVE), default=0.0)
+    return near_neg > near_pos
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,15 +180,25 @@ def _analyse(text: str) -> _Utterance:
                 or words[0] in AFFIRM_WEAK
                 or (words[0] == "now" and words[1] == "then")
                 or (words[0] == "look" and len(words) > 3 and words[1] not in ("at", "for"))
+                or _lead_phrase(words) > 0
             ):
+                lead = _lead_phrase(words)
+                if lead and len(words) > lead:
+                    words = words[lead:]
+                    continue
+                if lead:
+                    break
                 weak_yes |= words[0] in AFFIRM_WEAK
-                pair = words[0] in AFFIRM_WEAK | {"now"} and words[1] == "then"
+                pair = words[0] in AFFIRM_WEAK | FILLERS | {"now"} and words[1] == "then"  # "so then, ..."
                 words = words[2:] if pair else words[1:]
             rest_follows = len(parts) > len(cleaned) + 1
             if (
                 words
                 and rest_follows
-                and all(w in FILLERS or w in AFFIRM_WEAK or w in ("then", "now", "look") for w in words)
+                and (
+                    all(w in FILLERS or w in AFFIRM_WEAK or w in ("then", "now", "look") for w in words)
+                    or _lead_phrase(words) == len(words)  # "hang on, ..."
+                )
             ):
                 weak_yes |= any(w in AFFIRM_WEAK for w in words)
                 continue
@@ -294,7 +327,7 @@ class IntentParser:
         # "the gear is on the wrong shaft" said as a statement is a correction first, a problem second
         wrong_state = (
             not question
-            and any(in_vocab(t, MANNER_NEGATIVE) for t in stated.split())
+            and any(_negative_manner(t) for t in stated.split())
             and not any(t in HELP_WORDS for t in tokens)
             and not (problem is not None and fuzz.ratio(_unhedged(norm), normalize(problem[1])) >= 90.0)
         )
@@ -304,9 +337,20 @@ class IntentParser:
             )
         if pol == "removal":
             return statement("correct", 0.8, removal=True)
+        pleads = any(t in HELP_WORDS for t in tokens) or _has_phrase(
+            norm, ("what should i do", "what do i do")
+        )
+        if problem is not None and problem[2] >= self.config.problem_threshold and not wrong_state and pleads:
+            return make(  # "the bearing tilts in the bore, what should I do?" is that problem
+                "troubleshooting", 0.85 * problem[2] / 100, step=problem[0], problem=problem[1], part=None
+            )
         state_words = any(self._state_word(t) for t in tokens)
         status_question = any(
-            (c.split()[0] in STATUS_QUESTION or "if" in c.split() or "whether" in c.split())
+            (
+                c.split()[0] in STATUS_QUESTION
+                or "if" in c.split()
+                or any(in_vocab(w, _WHETHER) for w in c.split())
+            )
             and any(self._state_word(t) for t in c.split())
             for c in asking
         ) or any(
@@ -339,7 +383,11 @@ class IntentParser:
                 return statement("confirm", 0.75)
         if question and part_hit is not None and "where" in tokens:
             return make("where_part", 0.9)  # "where am I meant to fit the lid?" names a part
+        says_next = any(
+            t == "next" and (i + 1 >= len(tokens) or tokens[i + 1] != "to") for i, t in enumerate(tokens)
+        )
         for name in (
+            *(("next_strong",) if says_next else ()),  # "what am I doing next?" asks for the next step
             "current_strong",
             "history_strong",
             "next_strong",

@@ -21,6 +21,7 @@ __all__ = [
     "GENERIC_STATE",
     "HEDGE_PHRASES",
     "HELP_WORDS",
+    "LEAD_PHRASES",
     "MANNER_NEGATIVE",
     "MANNER_NEGATIVE_PHRASES",
     "MANNER_POSITIVE",
@@ -115,6 +116,10 @@ AFFIRM_FIRST = AFFIRM_STRONG | AFFIRM_WEAK
 AFFIRM_PHRASES = ("that is right", "that is correct", "that is true", "you got it", "that is it")
 # Leading words that carry nothing: stripped before any rule ("um, so, where does it go?").
 FILLERS = _words("um uh er erm hmm hey so well listen oh ah")
+# Leading phrases that only hold the floor ("hang on, where does it go?"): stripped like fillers.
+# Why: "on" in "hang on" is also a state word ("the cover is on"), so left in they read as a label.
+LEAD_PHRASES = ("hang on", "hold on", "wait a second", "wait a sec", "wait a minute", "one second", "one sec",
+                "just a second", "just a sec", "just a minute")  # fmt: skip
 NEGATE_FIRST = _words("no nope nah wrong incorrect negative nay")
 
 # -- polarity -------------------------------------------------------------------------------------
@@ -240,7 +245,7 @@ PATTERNS: dict[str, tuple[str, ...]] = {
         "stuck",
         "not moving|progressing|advancing|continuing|proceeding|updating|changing",
         "what wrong",
-        "holding up|back",
+        "holding_me_up|holding_me_back|holding_us_up|holding_us_back|holding_it_up|holding_things_up|holding_everything_up",
         "not going on",
         "what blocking|waiting|stopping|preventing|keeping",
     ),
@@ -289,6 +294,7 @@ PATTERNS: dict[str, tuple[str, ...]] = {
         "what am on",
         "step_right_now|step_now",
         "which|what part|stage|point procedure|assembly|process",
+        "where_are_we step|steps|procedure|process|assembly|build|job|sequence|list",
     ),
     "history_strong": ("what have done|finished|completed", "up to now", "how much done"),
     "next_strong": ("now what", "what now", "what next", "following step"),

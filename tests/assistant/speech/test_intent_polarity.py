@@ -178,3 +178,36 @@ def test_a_letter_match_across_words_does_not_swallow_an_exact_name() -> None:
     # "of the housing" spelt together is close to "other housing" (a synonym of the type-6 housing)
     assert PARSER.parse("what is the purpose of the housing").slots.part == "housing_t5"
     assert PARSER.parse("where does the other housing go").slots.part == "housing_t6"
+
+
+@pytest.mark.parametrize(
+    ("text", "name"),
+    [
+        ("hang on, tell me where the cover goes", "where_part"),  # "on" is not the state "on" here
+        ("hold on, what is the small gear exactly?", "part_query"),
+        ("hang on yeah", "confirm"),
+        ("what part am I holding up?", "part_query"),  # the operator holds it up
+        ("what's holding me up?", "why_not"),  # something holds the operator up
+        ("what is holding things up", "why_not"),
+        ("what am I doing next?", "next_step"),
+        ("what am I doing right now?", "current_step"),
+        ("where are we in the steps?", "current_step"),
+        ("so then, can you see what I'm holding?", "part_query"),  # "so then" is a lead-in, not "then what"
+        ("can you see wheter the cover is seated?", "claim_status"),  # a slip of "whether"
+    ],
+)
+def test_lead_ins_and_look_alike_phrases(text: str, name: str) -> None:
+    assert PARSER.parse(text, IN_S2).name == name
+
+
+def test_a_slip_nearer_a_positive_manner_word_stays_positive() -> None:
+    assert polarity("the cover is seated correectly") == "positive"  # one letter from "correctly"
+    assert polarity("the cover is seated incorectly") == "negative"  # one letter from "incorrectly"
+    assert PARSER.parse("The cover is seated correectly", IN_S2).name == "confirm"
+
+
+def test_a_described_problem_with_a_plea_for_help_is_that_problem() -> None:
+    parser = IntentParser(BEARING)
+    intent = parser.parse("erm the bearring tilts in the bore what should i do")
+    assert intent.name == "troubleshooting" and intent.slots.problem == "the bearing tilts in the bore"
+    assert parser.parse("what should I do now?").name == "next_step"  # no problem named: the next step
