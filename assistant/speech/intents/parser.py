@@ -43,6 +43,7 @@ from assistant.speech.intents.vocabulary import (
     AFFIRM_STRONG,
     AFFIRM_WEAK,
     AUX_QUESTION,
+    DISCOURSE_SO,
     FILLERS,
     GENERIC_STATE,
     HEDGE_PHRASES,
@@ -74,6 +75,14 @@ _LABELS = ("part_query", "where_part", "confirm", "correct", "claim_status")
 _SPLIT_NEGATIVES = ("in correctly", "in correct")
 _IMPERATIVES = frozenset({"identify", "tell", "describe", "explain", "name", "show", "give"})
 _WHETHER = frozenset({"whether"})
+# A question clause that only asks for agreement with the statement before it: "it is seated, is it?".
+_TAG_QUESTIONS = frozenset({
+    "is it", "is not it", "is that right", "right", "yeah", "correct", "does it", "has it", "did i",
+    "can you", "can you tell", "am i right", "or not", "is it not", "have i",
+})  # fmt: skip
+_TIME_WORDS = frozenset({"week", "month", "year", "time", "shift", "day", "weekend", "monday", "tuesday",
+                         "wednesday", "thursday", "friday", "saturday", "sunday", "morning", "break"})  # fmt: skip
+_NO_IDEA = (("no", "idea"), ("no", "clue"), ("not", "sure"))
 _LOOK_VERBS = frozenset({"look", "looks", "seem", "seems", "appear", "appears"})
 
 
@@ -162,21 +171,40 @@ def _is_question_clause(clause: str, mark: bool) -> bool:
     words = clause.split()
     if mark or words[0] in WH_QUESTION or words[0] in AUX_QUESTION:
         return True
+    if words[-1] in WH_QUESTION or words[-2:] == ["where", "to"]:
+        return True  # "got the cap here, where to"
     # "... where does it go", "in which spot does the cap go"
     return any(
         w in WH_QUESTION and any(b in AUX_QUESTION for b in words[i + 1 : i + 4]) for i, w in enumerate(words)
     )
 
 
+def _split_tag(parts: list[tuple[str, bool]]) -> list[tuple[str, bool]]:
+    """A statement that ends in a tag question without a comma ("the cap is fitted is it") becomes
+    the statement and the tag, as if the comma had been heard."""
+    out = []
+    for clause, mark in parts:
+        words = clause.split()
+        for n in (3, 2):
+            tag = " ".join(words[-n:])
+            if len(words) >= n + 3 and tag in _TAG_QUESTIONS and " " in tag:
+                out += [(" ".join(words[:-n]), False), (tag, True)]
+                break
+        else:
+            out.append((clause, mark))
+    return out
+
+
 def _analyse(text: str) -> _Utterance:
-    parts = clauses(text) or [(normalize(text), False)]
+    parts = _split_tag(clauses(text) or [(normalize(text), False)])
     weak_yes = False
     cleaned: list[tuple[str, bool]] = []
     for clause, mark in parts:
         words = clause.split()
         if not cleaned:  # strip leading fillers while something follows
             while len(words) > 1 and (
-                words[0] in FILLERS
+                (words[0] in AFFIRM_FIRST and words[1] in DISCOURSE_SO and len(words) > 2)
+                or words[0] in FILLERS
                 or words[0] in AFFIRM_WEAK
                 or (words[0] == "now" and words[1] == "then")
                 or (words[0] == "look" and len(words) > 3 and words[1] not in ("at", "for"))
@@ -188,6 +216,9 @@ def _analyse(text: str) -> _Utterance:
                     continue
                 if lead:
                     break
+                if words[0] in AFFIRM_FIRST and words[1] in DISCOURSE_SO and len(words) > 2:
+                    words = words[2:]  # "yeah so ...", "right so ...": an opening, not an answer
+                    continue
                 weak_yes |= words[0] in AFFIRM_WEAK
                 pair = words[0] in AFFIRM_WEAK | FILLERS | {"now"} and words[1] == "then"  # "so then, ..."
                 words = words[2:] if pair else words[1:]
@@ -202,6 +233,10 @@ def _analyse(text: str) -> _Utterance:
             ):
                 weak_yes |= any(w in AFFIRM_WEAK for w in words)
                 continue
+        if len(words) > 2 and tuple(words[:2]) in _NO_IDEA and words[2] in WH_QUESTION:
+            words = words[2:]  # "no clue what this one is": the embedded question is the request
+        if len(words) > 3 and words[-1] == "then" and words[-2] not in ("and", "what", "now"):
+            words = words[:-1]  # "what's this bit then": a closing particle, not "what then"
         if words:
             cleaned.append((" ".join(words), mark))
     if not cleaned:
@@ -330,6 +365,11 @@ class IntentParser:
             and any(_negative_manner(t) for t in stated.split())
             and not any(t in HELP_WORDS for t in tokens)
             and not (problem is not None and fuzz.ratio(_unhedged(norm), normalize(problem[1])) >= 90.0)
+            and not (  # "I'm stuck here, the gear is on the wrong shaft": the problem, told as one
+                problem is not None
+                and fuzz.partial_ratio(normalize(problem[1]), norm) >= 90.0
+                and (self._trouble(tokens) or any(t in HELP_WORDS for t in tokens))
+            )
         )
         if problem is not None and problem[2] >= self.config.strong_problem and not wrong_state:
             return make(
@@ -372,6 +412,13 @@ class IntentParser:
         trouble = self._trouble(tokens)
         named = part_hit is not None or step_ref is not None
         imperative = in_vocab(first, _IMPERATIVES)
+        if (
+            question
+            and stated
+            and any(c in _TAG_QUESTIONS for c in asking)
+            and (state_words or pol == "uncertain")
+        ):
+            return statement("claim_status", 0.8)  # "I think the cover is seated, is it?" asks
         if stated and named and (state_words or looks_fine) and not trouble and not imperative:
             # a statement about a named part or step: a label, even with a question after it
             # ("the housing is on, what next?" - the acknowledgement says what is next)
@@ -383,8 +430,15 @@ class IntentParser:
                 return statement("confirm", 0.75)
         if question and part_hit is not None and "where" in tokens:
             return make("where_part", 0.9)  # "where am I meant to fit the lid?" names a part
+        # "book me a day off next week" names a date, not the next step
+        step_tokens = [
+            t
+            for i, t in enumerate(tokens)
+            if not (t == "next" and tokens[i + 1 : i + 2] and tokens[i + 1] in _TIME_WORDS)
+        ]
         says_next = any(
-            t == "next" and (i + 1 >= len(tokens) or tokens[i + 1] != "to") for i, t in enumerate(tokens)
+            t == "next" and (i + 1 >= len(step_tokens) or step_tokens[i + 1] != "to")
+            for i, t in enumerate(step_tokens)
         )
         for name in (
             *(("next_strong",) if says_next else ()),  # "what am I doing next?" asks for the next step
@@ -399,7 +453,7 @@ class IntentParser:
             "tools_weak",
             "current_step",
         ):
-            score = self._score(name, tokens)
+            score = self._score(name, step_tokens)
             if score:
                 label = name.removesuffix("_strong").removesuffix("_weak")
                 label = {"current": "current_step", "next": "next_step"}.get(label, label)

@@ -17,6 +17,7 @@ __all__ = [
     "AFFIRM_WEAK",
     "AUX_QUESTION",
     "CONTRACTIONS",
+    "DISCOURSE_SO",
     "FILLERS",
     "GENERIC_STATE",
     "HEDGE_PHRASES",
@@ -115,11 +116,14 @@ AFFIRM_WEAK = _words("okay ok alright right fine good great perfect")
 AFFIRM_FIRST = AFFIRM_STRONG | AFFIRM_WEAK
 AFFIRM_PHRASES = ("that is right", "that is correct", "that is true", "you got it", "that is it")
 # Leading words that carry nothing: stripped before any rule ("um, so, where does it go?").
-FILLERS = _words("um uh er erm hmm hey so well listen oh ah")
+FILLERS = _words("um uh er erm hmm hey so well listen oh ah actually basically anyway")
 # Leading phrases that only hold the floor ("hang on, where does it go?"): stripped like fillers.
 # Why: "on" in "hang on" is also a state word ("the cover is on"), so left in they read as a label.
 LEAD_PHRASES = ("hang on", "hold on", "wait a second", "wait a sec", "wait a minute", "one second", "one sec",
-                "just a second", "just a sec", "just a minute")  # fmt: skip
+                "just a second", "just a sec", "just a minute", "just quickly", "quick question",
+                "real quick")  # fmt: skip
+# A yes-word followed by "so" opens a sentence, it does not answer: "yeah so the gear will not slide on".
+DISCOURSE_SO = frozenset({"so", "then"})
 NEGATE_FIRST = _words("no nope nah wrong incorrect negative nay")
 
 # -- polarity -------------------------------------------------------------------------------------
@@ -168,7 +172,8 @@ REMOVAL_VERBS = _words(
 )
 REMOVAL_PARTICLES = _words("out off away")
 # Particles that mean "not in place" on their own: "the cover is off again".
-REMOVAL_PHRASES = ("is off", "are off", "is out", "are out", "off again", "out again", "back off", "back out")
+REMOVAL_PHRASES = ("is off", "are off", "is out", "are out", "off again", "out again", "back off", "back out",
+                   "come out", "come off", "came out", "came off", "popped out", "popped off")  # fmt: skip
 
 # -- hedges ---------------------------------------------------------------------------------------
 HEDGE_PHRASES = (
@@ -192,6 +197,9 @@ HEDGE_PHRASES = (
 # Uncertainty about the state itself: not a label, a question about it.
 UNCERTAIN_PHRASES = (
     "not sure",
+    "can not tell",
+    "can not see if",
+    "can not see whether",
     "am not certain",
     "unsure",
     "do not know if",
@@ -206,7 +214,7 @@ STATE_WORDS = _words(
     "in on seated inserted placed installed mounted fitted done finished there down attached "
     "complete completed ready flush tight home closed fixed assembled positioned aligned secured "
     "inside put set sitting sits seat insert place install mount fit attach pressed pushed slid "
-    "slotted dropped lowered seating sat"
+    "slotted dropped lowered seating sat sorted"
 )
 GENERIC_STATE = _words(
     "in on there down done finished complete completed ready home inside put set pressed pushed "
@@ -222,15 +230,17 @@ PATTERNS: dict[str, tuple[str, ...]] = {
         "robot",
         "check|inspect|verify|examine it|this|that|the|for|again|please|whether|if",
         "double check|checked",
+        "get|have checked|inspected|looked_at",
         "have|take look",
         "second opinion",
     ),
     "repeat": (
         "repeat",
+        "by_me_again|past_me_again",
         "say again",
         "said again",
         "pardon",
-        "come again",
+        "come_again",
         "what did you say",
         "what was that",
         "sorry what",
@@ -246,17 +256,25 @@ PATTERNS: dict[str, tuple[str, ...]] = {
         "not moving|progressing|advancing|continuing|proceeding|updating|changing",
         "what wrong",
         "holding_me_up|holding_me_back|holding_us_up|holding_us_back|holding_it_up|holding_things_up|holding_everything_up",
+        "how_come",
+        "not go|move forward|forwards|ahead|on",
+        "waiting_on|waiting_for",
         "not going on",
         "what blocking|waiting|stopping|preventing|keeping",
     ),
     "safety": (
         "careful",
         "safety|safe|danger|dangerous|hazard|hazards|hurt|injury|injure|risk|risks|caution|precaution|precautions",
+        "warning|warnings|gloves|goggles|glasses|ppe|fingers|finger|nip|pinch|trap",
         "watch out",
         "look out",
         "safely",
     ),
-    "tools_strong": ("tool|tools|equipment|instrument|instruments", "have_in_hand|have_ready"),
+    "tools_strong": (
+        "tool|tools|equipment|instrument|instruments|kit",
+        "have_in_hand|have_ready",
+        "spanner|wrench|mallet|hammer|screwdriver|pliers|press|allen|hex|key|torque|driver|grease",
+    ),
     "history": (
         "so far",
         "history",
@@ -268,6 +286,8 @@ PATTERNS: dict[str, tuple[str, ...]] = {
         "steps finished|completed|done",
         "recap",
         "summary",
+        "how_many_steps|how_many_ones",
+        "got_through|ticked_off|gone_through|worked_through",
     ),
     "next_step": (
         "next",
@@ -285,6 +305,8 @@ PATTERNS: dict[str, tuple[str, ...]] = {
         "go from here",
         "and then",
         "carry on",
+        "coming_up|comes_next|is_after|after_that",
+        "crack_on|get_on",
     ),
     "current_strong": (
         "supposed doing",
@@ -293,8 +315,10 @@ PATTERNS: dict[str, tuple[str, ...]] = {
         "what working on",
         "what am on",
         "step_right_now|step_now",
-        "which|what part|stage|point procedure|assembly|process",
+        "which|what part|stage|point|bit procedure|assembly|process|job|build",
         "where_are_we step|steps|procedure|process|assembly|build|job|sequence|list",
+        "what_step_we|what_step_are_we|which_step_we|what_number_step",
+        "meant_to_be_doing|supposed_to_be_doing",
     ),
     "history_strong": ("what have done|finished|completed", "up to now", "how much done"),
     "next_strong": ("now what", "what now", "what next", "following step"),
@@ -302,7 +326,7 @@ PATTERNS: dict[str, tuple[str, ...]] = {
     "tools_weak": ("what need", "what use", "need something|anything"),
     "where_part": ("where", "what goes|go", "which|what spot|place|position|location|way"),
     "part_query": (
-        "what|which part|piece|thing|this|holding|that|component|one|item",
+        "what|which part|piece|thing|this|holding|that|component|one|item|bit",
         "identify|explain|describe",
         "tell about",
         "what called",

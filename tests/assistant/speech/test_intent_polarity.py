@@ -211,3 +211,36 @@ def test_a_described_problem_with_a_plea_for_help_is_that_problem() -> None:
     intent = parser.parse("erm the bearring tilts in the bore what should i do")
     assert intent.name == "troubleshooting" and intent.slots.problem == "the bearing tilts in the bore"
     assert parser.parse("what should I do now?").name == "next_step"  # no problem named: the next step
+
+
+@pytest.mark.parametrize(
+    ("text", "name"),
+    [
+        ("what's this bit then?", "part_query"),  # a closing "then" is not "what then"
+        ("and then?", "next_step"),
+        ("no clue what this one is, help me out", "part_query"),  # the embedded question is the request
+        ("got the cover here, where to?", "where_part"),
+        ("what's coming up?", "next_step"),
+        ("which bit of the job am I on?", "current_step"),
+        ("how come it won't go forward?", "why_not"),
+        ("how many steps have I got through?", "history"),
+        ("do I want a spanner for this?", "tools"),
+        ("do I need gloves on for this?", "safety"),
+        ("run that by me again", "repeat"),
+        ("can you get that checked?", "request_check"),
+        ("that's step one sorted", "confirm"),
+        ("yeah so the cover's not seated right", "correct"),  # "yeah so" opens, it does not answer
+        ("yeah so book me a day off next week", "unknown"),  # "next week" is a date
+        ("I think the cover is seated, is it?", "claim_status"),  # a tag question asks
+        ("i think the cover is seated is it", "claim_status"),  # the same without the comma
+        ("I can't tell if the cover is seated, can you?", "claim_status"),
+    ],
+)
+def test_shop_floor_phrasings(text: str, name: str) -> None:
+    assert PARSER.parse(text, IN_S2).name == name
+
+
+def test_come_out_again_is_a_removal_not_a_repeat() -> None:
+    intent = PARSER.parse("the small gear's come out again", IN_S2)
+    assert intent.name == "correct" and intent.removal and intent.slots.claim == "small_gear_inserted"
+    assert PARSER.parse("come again?", IN_S2).name == "repeat"
