@@ -220,6 +220,9 @@ def dataset(
     width: int = typer.Option(320, "--width", min=16, max=4096),
     height: int = typer.Option(240, "--height", min=16, max=4096),
     min_pixels: int = typer.Option(30, "--min-pixels", min=1, help="Skip parts with fewer visible pixels."),
+    domain: str = typer.Option(
+        "same", "--domain", help="same (training renderer settings) or shifted (held-out nuisances)."
+    ),
     world: Path | None = typer.Option(None, "--world", help=_WORLD_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
@@ -229,7 +232,7 @@ def dataset(
     w = _world(world)
     try:
         cfg = DatasetConfig(n_images=n, seed=seed, width=width, height=height, pairs_frac=pairs_frac,
-                            test_confusable_frac=test_confusable_frac, min_pixels=min_pixels,
+                            test_confusable_frac=test_confusable_frac, min_pixels=min_pixels, domain=domain,
                             split_fracs=(1.0 - val_frac - test_frac, val_frac, test_frac))  # fmt: skip
     except ValueError as exc:
         _fail(str(exc), 2)

@@ -16,6 +16,11 @@ field of view. Labels come from the rendered segmentation: one box per part with
 Splits are drawn per scene (``split_fracs``); the fraction of scenes rendered as swap pairs is
 ``pairs_frac`` in train/val and ``test_confusable_frac`` in test, so the test split is rich in
 confusable pairs.
+
+``domain="shifted"`` renders the same scenes (same seed: same parts, cameras, pairs and labels) under
+the shifted test domain of :mod:`clients.sim.domain_shift` (lighting, table, backdrop and camera
+degradations no ``domain="same"`` image uses); each image's draw is stored as ``domain_shift`` in
+its metadata. The images, labels, masks and metadata of ``domain="same"`` do not change with the option.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import cv2
@@ -32,6 +37,7 @@ import numpy as np
 from clients.sim._scene import layout_scene
 from clients.sim._world import IN_HAND, SimWorld
 from clients.sim.camera import CameraSpec
+from clients.sim.domain_shift import SHIFT_STREAM, DomainShiftConfig, ShiftParams, apply_shift, sample_shift
 from clients.sim.nuisance import NuisanceConfig, occluder_between, sample_nuisance, swap_nuisance
 from clients.sim.renderer import Renderer, RenderResult
 from clients.sim.state import AssemblyState, Nuisance, Placement, Prop, SimStateError, check_state
@@ -39,6 +45,7 @@ from clients.sim.state import AssemblyState, Nuisance, Placement, Prop, SimState
 __all__ = ["DatasetConfig", "DatasetSummary", "base_family", "export_dataset", "random_scene"]
 
 SPLITS = ("train", "val", "test")
+DOMAINS = ("same", "shifted")
 
 
 @dataclass(frozen=True)
@@ -55,8 +62,14 @@ class DatasetConfig:
     in_hand_prob: float = 0.2
     occluder_prob: float = 0.3
     jpeg_quality: int = 92
+    domain: str = "same"  # "same" (the training renderer settings) or "shifted" (clients.sim.domain_shift)
+    shift: DomainShiftConfig = field(default_factory=DomainShiftConfig)
 
     def __post_init__(self) -> None:
+        if self.domain not in DOMAINS:
+            raise ValueError(f"domain must be one of {', '.join(DOMAINS)}, not {self.domain!r}")
+        if self.shift.jpeg_quality[1] >= self.jpeg_quality:
+            raise ValueError("the shifted JPEG quality must stay below the training quality")
         if self.n_images < 1:
             raise ValueError("n_images must be at least 1")
         if any(f < 0 for f in self.split_fracs) or not math.isclose(sum(self.split_fracs), 1.0, abs_tol=1e-6):
@@ -189,9 +202,14 @@ def _write(
     res: RenderResult,
     cfg: DatasetConfig,
     pair: dict | None,
+    shift: ShiftParams | None = None,
 ) -> int:
-    cv2.imwrite(str(out / "images" / split / f"{name}.jpg"), res.rgb[:, :, ::-1],
-                [cv2.IMWRITE_JPEG_QUALITY, cfg.jpeg_quality])  # fmt: skip
+    rgb, quality = res.rgb, cfg.jpeg_quality
+    if shift is not None:  # pixels only: the labels below still come from res.seg
+        rgb = apply_shift(res.rgb, res.seg, shift, world.spec.table.color, cfg.shift.backdrop_value[1])
+        quality = shift.jpeg_quality
+    cv2.imwrite(str(out / "images" / split / f"{name}.jpg"), rgb[:, :, ::-1],
+                [cv2.IMWRITE_JPEG_QUALITY, quality])  # fmt: skip
     cv2.imwrite(str(out / "masks" / split / f"{name}.png"), res.seg.astype(np.uint16))
     labels = _labels(world, res, cfg.min_pixels)
     w, h = res.rgb.shape[1], res.rgb.shape[0]
@@ -215,6 +233,8 @@ def _write(
         "nuisance": res.nuisance.model_dump(),
         "pair": pair,
     }  # fmt: skip
+    if shift is not None:
+        meta["domain_shift"] = shift.model_dump(mode="json")
     (out / "meta" / split / f"{name}.json").write_text(json.dumps(meta))
     return len(labels)
 
@@ -244,6 +264,11 @@ def export_dataset(
                 int(np.searchsorted(np.cumsum(cfg.split_fracs), rng.random(), side="right").clip(0, 2))
             ]
             state, camera, nz = random_scene(world, rng, cfg)
+            shift = None
+            if cfg.domain == "shifted":  # own generator: the scene stream stays that of domain "same"
+                shift_rng = np.random.default_rng([cfg.seed, scene, SHIFT_STREAM])
+                shift = sample_shift(shift_rng, cfg.shift, world.spec.table.color, cfg.width)
+                nz = nz.model_copy(update={"light": shift.light})
             want_pair = made + 2 <= cfg.n_images and rng.random() < (
                 cfg.test_confusable_frac if split == "test" else cfg.pairs_frac
             )
@@ -259,7 +284,7 @@ def export_dataset(
                     for member, res, label, other in (("a", res_a, part, twin), ("b", res_b, twin, part)):
                         info = {"pair_id": pid, "member": member, "slot_label": label,
                                 "swapped_from": other, "swapped_to": label}  # fmt: skip
-                        n = _write(out, split, f"{pid}_{member}", world, res, cfg, info)
+                        n = _write(out, split, f"{pid}_{member}", world, res, cfg, info, shift)
                         n_labels += n
                         for _, lab, _ in _labels(world, res, cfg.min_pixels):
                             class_counts[lab] += 1
@@ -273,7 +298,7 @@ def export_dataset(
                         progress(2)
                     continue
             name = f"s{scene:06d}"
-            n_labels += _write(out, split, name, world, res_a, cfg, None)
+            n_labels += _write(out, split, name, world, res_a, cfg, None, shift)
             for _, lab, _ in _labels(world, res_a, cfg.min_pixels):
                 class_counts[lab] += 1
             counts[split] += 1
@@ -284,13 +309,14 @@ def export_dataset(
     (out / "pairs.jsonl").write_text("".join(line + "\n" for line in pairs_lines))
     names = "\n".join(f"  {i}: {pid}" for i, pid in enumerate(world.part_ids))
     (out / "data.yaml").write_text(
-        f"# {world.name} detector data, rendered by the simulated cell (seed {cfg.seed})\n"
+        f"# {world.name} detector data, rendered by the simulated cell (seed {cfg.seed}, domain {cfg.domain})\n"
         f"path: {out.resolve()}\ntrain: images/train\nval: images/val\ntest: images/test\n"
         f"nc: {len(world.part_ids)}\nnames:\n{names}\n"
     )
-    (out / "config.json").write_text(
-        json.dumps({"world": world.name, "task": world.kb.task, **asdict(cfg)}, indent=1)
-    )
+    config = {"world": world.name, "task": world.kb.task, **asdict(cfg)}
+    if cfg.domain == "same":
+        config.pop("shift")
+    (out / "config.json").write_text(json.dumps(config, indent=1))
     return DatasetSummary(
         out=out, images=counts, pairs=pair_counts, labels=n_labels, class_counts=class_counts
     )

@@ -24,7 +24,10 @@ from clients.sim._world import IN_HAND, SimWorld
 from clients.sim.state import AssemblyState, Lighting, Nuisance, Placement, Prop
 
 __all__ = [
+    "TRAINING_LIGHTING",
+    "LightingRanges",
     "NuisanceConfig",
+    "cast_color",
     "frame_facing",
     "occluder_between",
     "sample_distractors",
@@ -48,16 +51,47 @@ class NuisanceConfig:
             raise ValueError("nuisance magnitudes must be non-negative")
 
 
-def sample_lighting(rng: np.random.Generator, shadows_prob: float = 0.7) -> Lighting:
+@dataclass(frozen=True)
+class LightingRanges:
+    """Uniform ranges of the lighting draw; the defaults are every image's range outside a domain shift.
+
+    ``cast`` is the warm (+) / cool (-) colour cast: the light colour is ``(1, 1, 1 - c)`` for
+    ``c >= 0`` and ``(1 + c, 1, 1)`` for ``c < 0``, so ``|c|`` is the drop of one channel.
+    """
+
+    elevation_deg: tuple[float, float] = (25.0, 85.0)
+    cast: tuple[float, float] = (-0.08, 0.08)
+    ambient: tuple[float, float] = (0.35, 0.6)
+    diffuse: tuple[float, float] = (0.3, 0.6)
+    specular: tuple[float, float] = (0.05, 0.45)
+
+    def __post_init__(self) -> None:
+        for name in ("elevation_deg", "cast", "ambient", "diffuse", "specular"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise ValueError(f"lighting range {name} is empty: {lo} > {hi}")
+
+
+TRAINING_LIGHTING = LightingRanges()
+
+
+def cast_color(cast: float) -> tuple[float, float, float]:
+    """The light colour of a colour cast (see :class:`LightingRanges`)."""
+    return (min(1.0, 1.0 + cast), 1.0, min(1.0, 1.0 - cast))
+
+
+def sample_lighting(
+    rng: np.random.Generator, shadows_prob: float = 0.7, ranges: LightingRanges = TRAINING_LIGHTING
+) -> Lighting:
     az = rng.uniform(0, 2 * math.pi)
-    el = rng.uniform(math.radians(25), math.radians(85))
-    warm = rng.uniform(-0.08, 0.08)
+    el = rng.uniform(math.radians(ranges.elevation_deg[0]), math.radians(ranges.elevation_deg[1]))
+    warm = rng.uniform(*ranges.cast)
     return Lighting(
         direction=(math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)),
-        color=(min(1.0, 1.0 + warm), 1.0, min(1.0, 1.0 - warm)),
-        ambient=float(rng.uniform(0.35, 0.6)),
-        diffuse=float(rng.uniform(0.3, 0.6)),
-        specular=float(rng.uniform(0.05, 0.45)),
+        color=cast_color(warm),
+        ambient=float(rng.uniform(*ranges.ambient)),
+        diffuse=float(rng.uniform(*ranges.diffuse)),
+        specular=float(rng.uniform(*ranges.specular)),
         shadows=bool(rng.random() < shadows_prob),
     )
 
