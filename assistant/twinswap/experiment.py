@@ -21,7 +21,7 @@ at confidence 0.10 and IoU 0.50.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import cv2
@@ -42,6 +42,7 @@ __all__ = [
     "markdown_table",
     "prepare_training_data",
     "run_comparison",
+    "train_comparison",
 ]
 
 TRAININGS = ("real", "unpaired", "pi_twinswap")
@@ -196,10 +197,8 @@ def markdown_table(results: Mapping[str, DetectorMetrics]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_comparison(
-    cfg: ComparisonConfig, confusable: Mapping[str, list[str]], log=print
-) -> dict[str, DetectorMetrics]:
-    """Train what is missing (teacher, three students), evaluate all three, write detector.json/.md."""
+def train_comparison(cfg: ComparisonConfig, log: Callable[[str], object] = print) -> dict[str, Path]:
+    """Train what is missing (teacher, three students); the weights of every training by name."""
     from assistant.twinswap.trainer import TrainConfig, train_detector
 
     work = Path(cfg.work).resolve()
@@ -258,6 +257,14 @@ def run_comparison(
                 **tune,
             )
         )
+    return weights
+
+
+def run_comparison(
+    cfg: ComparisonConfig, confusable: Mapping[str, list[str]], log: Callable[[str], object] = print
+) -> dict[str, DetectorMetrics]:
+    """Train what is missing and evaluate all three trainings on the export's test split."""
+    weights = train_comparison(cfg, log)
     results: dict[str, DetectorMetrics] = {}
     for key in TRAININGS:
         results[key] = evaluate_weights(

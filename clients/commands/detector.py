@@ -1,18 +1,25 @@
 """``inspect-assist detector ...``: train, evaluate and run the part detector (paper: Detector Protocol).
 
 ``detector eval --out DIR`` runs the whole comparison of Table tab:detector from scratch (export the
-simulated cell's dataset, compose cut-and-paste pairs, train a teacher and three students, evaluate)
-or evaluates already-trained weights, and writes ``DIR/detector.json`` and ``DIR/detector.md``.
+simulated cell's dataset and its shifted-domain twin, compose cut-and-paste pairs, train a teacher
+and three students per seed, evaluate on each test domain) or evaluates already-trained weights, and
+writes ``DIR/detector.json`` (domain -> training -> metric -> ``{mean, sd}`` over seeds),
+``DIR/detector_runs.json`` (every seed's rows and counts) and ``DIR/detector.md``.
+``detector export`` renders one export; ``detector score`` scores one checkpoint on each test domain.
 """
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from clients.commands._output import EXIT_USAGE, command_group, fail
+
+if TYPE_CHECKING:
+    from clients.sim.dataset import DatasetConfig
 
 app = command_group("Part detector: training, evaluation, inference.")
 
@@ -24,24 +31,105 @@ def _confusable(task: str) -> dict[str, list[str]]:
     return {p.id: list(p.confusable_with) for p in kb.parts}
 
 
-def _export(out: Path, n: int, seed: int, split: str) -> None:
-    """Render the simulated cell's detector dataset (the ``sim dataset`` export) into ``out``."""
-    from clients.sim import WorldValidationError, default_world_path, load_world
-    from clients.sim.dataset import DatasetConfig, export_dataset
+def _dataset_config(
+    n: int, seed: int, split: str, domain: str = "same", width: int = 320, height: int = 240
+) -> DatasetConfig:
+    """The export settings of the command line (a usage error when they do not validate)."""
+    from clients.sim.dataset import DatasetConfig
 
     try:
         fracs = tuple(float(v) for v in split.split(","))
         if len(fracs) != 3:
             raise ValueError("three fractions expected")
-        cfg = DatasetConfig(n_images=n, seed=seed, split_fracs=fracs)  # type: ignore[arg-type]
     except ValueError as exc:
         fail(f"bad --split {split!r}: {exc}", EXIT_USAGE)
-    typer.echo(f"exporting {n} rendered images (seed {seed}, splits {split}) to {out}")
+    try:
+        return DatasetConfig(
+            n_images=n, seed=seed, split_fracs=fracs, domain=domain, width=width, height=height
+        )  # type: ignore[arg-type]
+    except ValueError as exc:
+        fail(str(exc), EXIT_USAGE)
+
+
+def _shifted_twin(data: Path) -> DatasetConfig:
+    """The shifted-domain settings that render the same scenes as the export in ``data``."""
+    from dataclasses import fields
+
+    from clients.sim.dataset import DatasetConfig
+
+    path = data / "config.json"
+    if not path.is_file():
+        fail(f"{data} has no config.json to render its shifted twin from: pass --data-shifted")
+    try:
+        saved = json.loads(path.read_text())
+        keep = {f.name for f in fields(DatasetConfig)} - {"domain", "shift"}
+        values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in saved.items() if k in keep}
+        return DatasetConfig(**values, domain="shifted")
+    except (ValueError, TypeError) as exc:
+        fail(f"cannot read the export settings in {path}: {exc}")
+
+
+def _export(out: Path, cfg: DatasetConfig) -> None:
+    """Render the simulated cell's detector dataset (the ``sim dataset`` export) into ``out``."""
+    from clients.sim import WorldValidationError, default_world_path, load_world
+    from clients.sim.dataset import export_dataset
+
+    splits = ",".join(f"{f:g}" for f in cfg.split_fracs)
+    typer.echo(
+        f"exporting {cfg.n_images} rendered images (seed {cfg.seed}, splits {splits}, domain {cfg.domain}) to {out}"
+    )
     try:
         summary = export_dataset(load_world(default_world_path()), out, cfg)
     except (WorldValidationError, OSError) as exc:
         fail(str(exc))
     typer.echo(f"exported {summary.images} images, {summary.pairs} swap pairs")
+
+
+def _domains(text: str) -> list[str]:
+    from clients.sim.dataset import DOMAINS
+
+    names = [d.strip() for d in text.split(",") if d.strip()]
+    bad = [d for d in names if d not in DOMAINS]
+    if not names or bad or len(set(names)) != len(names):
+        fail(
+            f"bad --domains {text!r}: a comma-separated list of distinct names from {', '.join(DOMAINS)}",
+            EXIT_USAGE,
+        )
+    return names
+
+
+def _domain_exports(
+    out: Path, data: Path | None, data_shifted: Path | None, domains: list[str], cfg: DatasetConfig
+) -> dict[str, Path]:
+    """Each test domain's export, rendered into OUT when not given (the shifted one as ``data``'s twin)."""
+    if data is None:
+        data = out / "data"
+        if not (data / "data.yaml").is_file():
+            _export(data, cfg)
+    exports = {"same": data}
+    if "shifted" in domains:
+        if data_shifted is None:
+            data_shifted = out / "data_shifted"
+            if not (data_shifted / "data.yaml").is_file():
+                _export(data_shifted, _shifted_twin(data))
+        exports["shifted"] = data_shifted
+    return {d: exports[d] for d in domains}
+
+
+@app.command("export")
+def export_cmd(
+    out: Path = typer.Option(..., "--out", help="Dataset folder (data.yaml, images, labels, masks, meta)."),
+    n: int = typer.Option(640, "--n", min=1, help="Images to render."),
+    split: str = typer.Option("0.66,0.12,0.22", "--split", help="train,val,test fractions."),
+    seed: int = typer.Option(0, "--seed"),
+    domain: str = typer.Option(
+        "same", "--domain", help="same (training renderer settings) or shifted (held-out nuisances)."
+    ),
+    width: int = typer.Option(320, "--width", min=16, max=4096),
+    height: int = typer.Option(240, "--height", min=16, max=4096),
+) -> None:
+    """Render the simulated cell's detector dataset; one seed gives the same scenes in both domains."""
+    _export(out, _dataset_config(n, seed, split, domain, width, height))
 
 
 @app.command("eval")
@@ -50,9 +138,16 @@ def eval_cmd(
     data: Path | None = typer.Option(
         None, "--data", help="An existing export; default: export one into OUT/data."
     ),
+    data_shifted: Path | None = typer.Option(
+        None,
+        "--data-shifted",
+        help="An existing shifted export; default: render DATA's shifted twin into OUT.",
+    ),
+    domains: str = typer.Option("same,shifted", "--domains", help="Test domains to score: same, shifted."),
     n: int = typer.Option(640, "--n", min=10, help="Images to export when --data is not given."),
     split: str = typer.Option("0.66,0.12,0.22", "--split", help="train,val,test fractions of the export."),
-    seed: int = typer.Option(0, "--seed"),
+    seed: int = typer.Option(0, "--seed", help="Seed of the export and of the first training run."),
+    seeds: int = typer.Option(1, "--seeds", min=1, help="Training runs: seeds SEED, SEED+1, ..."),
     task: str = typer.Option("gearbox", "--task", help="Shipped KB whose confusable pairs define HP Err."),
     student: str = typer.Option("yolo26n.yaml", "--student"),
     teacher_model: str = typer.Option("yolo26s.yaml", "--teacher-model"),
@@ -65,35 +160,38 @@ def eval_cmd(
     batch: int = typer.Option(8, "--batch", min=2),
     workers: int = typer.Option(1, "--workers", min=0),
     composed: int = typer.Option(100, "--composed", min=0, help="Cut-and-paste pairs to compose."),
-    work: Path | None = typer.Option(None, "--work", help="Runs folder (default OUT/work)."),
+    work: Path | None = typer.Option(
+        None, "--work", help="Runs folder (default OUT/work; one seed<S> per run)."
+    ),
     weights_real: Path | None = typer.Option(None, "--weights-real"),
     weights_unpaired: Path | None = typer.Option(None, "--weights-unpaired"),
     weights_pi: Path | None = typer.Option(None, "--weights-pi"),
     teacher: Path | None = typer.Option(
-        None, "--teacher", help="Trained teacher weights (skip its training)."
+        None, "--teacher", help="Trained teacher weights (skip its training; shared by every seed)."
     ),
 ) -> None:
-    """Compare plain-render, unpaired-synthetic and PI-TwinSwap students on the held-out test split."""
+    """Compare plain-render, unpaired-synthetic and PI-TwinSwap students over seeds and test domains."""
     from assistant.perception import PerceptionError
     from assistant.twinswap import DatasetError
-    from assistant.twinswap.experiment import ComparisonConfig, markdown_table, run_comparison
+    from assistant.twinswap.experiment import ComparisonConfig
+    from assistant.twinswap.seed_sweep import SweepConfig, run_sweep, sweep_markdown
 
-    out.mkdir(parents=True, exist_ok=True)
-    for p in (weights_real, weights_unpaired, weights_pi, teacher):
-        if p is not None and not p.is_file():
-            fail(f"weights not found: {p}")
-    if data is None:
-        data = out / "data"
-        if not (data / "data.yaml").is_file():
-            _export(data, n, seed, split)
+    names = _domains(domains)
     weights = {
         k: v
         for k, v in (("real", weights_real), ("unpaired", weights_unpaired), ("pi_twinswap", weights_pi))
         if v
     }
+    if weights and seeds > 1:
+        fail("--weights-* give one run's students: use them with --seeds 1", EXIT_USAGE)
+    for p in (*weights.values(), teacher):
+        if p is not None and not p.is_file():
+            fail(f"weights not found: {p}")
+    out.mkdir(parents=True, exist_ok=True)
+    exports = _domain_exports(out, data, data_shifted, names, _dataset_config(n, seed, split))
     try:
-        cfg = ComparisonConfig(
-            export=data,
+        comparison = ComparisonConfig(
+            export=exports.get("same", data or out / "data"),
             work=work or out / "work",
             student=student,
             teacher_model=teacher_model,
@@ -108,17 +206,70 @@ def eval_cmd(
             weights=weights,
             teacher=teacher,
         )
-        results = run_comparison(cfg, _confusable(task), log=typer.echo)
+        cfg = SweepConfig(comparison=comparison, seeds=tuple(range(seed, seed + seeds)), domains=exports)
+        result = run_sweep(cfg, _confusable(task), log=typer.echo)
     except (PerceptionError, DatasetError, ValueError, KeyError) as exc:
         fail(str(exc))
-    payload = {k: {kk: round(vv, 4) for kk, vv in m.row().items()} for k, m in results.items()}
-    payload_counts = {k: m.counts for k, m in results.items()}
-    (out / "detector.json").write_text(json.dumps(payload, indent=2) + "\n")
-    (out / "detector_counts.json").write_text(json.dumps(payload_counts, indent=2) + "\n")
-    table = markdown_table(results)
-    (out / "detector.md").write_text(
-        f"Detector Protocol on {data} (test split), confidence {cfg.conf:.2f}, IoU {cfg.iou:.2f}\n\n{table}"
-    )
+    (out / "detector.json").write_text(json.dumps(result.summary_json(), indent=2) + "\n")
+    (out / "detector_runs.json").write_text(json.dumps(result.runs_json(), indent=2) + "\n")
+    table = sweep_markdown(result, comparison.conf, comparison.iou)
+    (out / "detector.md").write_text(table)
+    typer.echo(table)
+
+
+@app.command("score")
+def score_cmd(
+    out: Path = typer.Option(..., "--out", help="Folder for score.json and score.md."),
+    weights: Path | None = typer.Option(None, "--weights", help="Default: the shipped student."),
+    data: Path | None = typer.Option(
+        None, "--data", help="An existing export; default: export one into OUT/data."
+    ),
+    data_shifted: Path | None = typer.Option(
+        None,
+        "--data-shifted",
+        help="An existing shifted export; default: render DATA's shifted twin into OUT.",
+    ),
+    domains: str = typer.Option("same,shifted", "--domains", help="Test domains to score: same, shifted."),
+    n: int = typer.Option(640, "--n", min=10, help="Images to export when --data is not given."),
+    split: str = typer.Option("0,0,1", "--split", help="train,val,test fractions of the export."),
+    seed: int = typer.Option(101, "--seed", help="Export seed (the shipped student was trained on seed 0)."),
+    task: str = typer.Option("gearbox", "--task", help="Shipped KB whose confusable pairs define HP Err."),
+    imgsz: int = typer.Option(320, "--imgsz", min=32),
+) -> None:
+    """Score one trained detector on the test split of each test domain (the domain gap, no training)."""
+    from assistant.perception import DEFAULT_WEIGHTS, PerceptionError
+    from assistant.twinswap import DatasetError
+    from assistant.twinswap.experiment import evaluate_weights
+
+    names = _domains(domains)
+    weights = weights or DEFAULT_WEIGHTS
+    if not weights.is_file():
+        fail(f"weights not found: {weights}")
+    out.mkdir(parents=True, exist_ok=True)
+    exports = _domain_exports(out, data, data_shifted, names, _dataset_config(n, seed, split))
+    rows: dict[str, dict] = {}
+    lines = [
+        f"Detector Protocol of {weights.name} at confidence 0.10, IoU 0.50 (test splits)",
+        "",
+        "| Test domain | Images | Boxes | Box R | Correct R | Matched Acc | HP Err | Correct F1 |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    try:
+        confusable = _confusable(task)
+        for domain, export in exports.items():
+            m = evaluate_weights(weights, export, confusable, imgsz=imgsz)
+            images = len(list((export / "images" / "test").glob("*.jpg")))
+            rows[domain] = {"export": str(export), "images": images, **{k: round(v, 4) for k, v in m.row().items()},
+                            "counts": m.counts}  # fmt: skip
+            lines.append(
+                f"| {domain} | {images} | {m.counts['gt']} | {m.box_recall:.3f} | {m.correct_recall:.3f} | "
+                f"{m.matched_acc:.3f} | {m.hp_err:.3f} | {m.correct_f1:.3f} |"
+            )
+    except (PerceptionError, DatasetError, ValueError, KeyError) as exc:
+        fail(str(exc))
+    (out / "score.json").write_text(json.dumps({"weights": str(weights), "domains": rows}, indent=2) + "\n")
+    table = "\n".join(lines) + "\n"
+    (out / "score.md").write_text(table)
     typer.echo(table)
 
 

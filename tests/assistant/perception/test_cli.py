@@ -48,11 +48,14 @@ def test_eval_with_trained_weights_writes_the_table(tmp_path: Path) -> None:
     out = runner.invoke(app, args)
     assert out.exit_code == 0, out.output
     table = json.loads((tmp_path / "eval" / "detector.json").read_text())
-    assert set(table) == {"real", "unpaired", "pi_twinswap"}
-    for row in table.values():
-        assert set(row) == {"box_recall", "correct_recall", "matched_acc", "hp_err", "correct_f1"}
-        assert 0.0 <= row["correct_recall"] <= row["box_recall"] <= 1.0
-    assert table["real"] == table["pi_twinswap"]  # same weights, same numbers
+    assert set(table) == {"same", "shifted"}
+    for trainings in table.values():
+        assert set(trainings) == {"real", "unpaired", "pi_twinswap"}
+        for row in trainings.values():
+            assert set(row) == {"box_recall", "correct_recall", "matched_acc", "hp_err", "correct_f1"}
+            assert 0.0 <= row["correct_recall"]["mean"] <= row["box_recall"]["mean"] <= 1.0
+            assert row["box_recall"]["sd"] == 0.0  # one seed
+        assert trainings["real"] == trainings["pi_twinswap"]  # same weights, same numbers
     assert "| PI-TwinSwap |" in (tmp_path / "eval" / "detector.md").read_text()
 
 
