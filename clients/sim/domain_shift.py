@@ -12,19 +12,19 @@ hold the same scenes with the same labels and differ only in the nuisances liste
 
 | factor | training (``domain="same"``) | shifted | why it is outside |
 |---|---|---|---|
-| sun elevation | 25-85 deg | 6-18 deg | grazing light: long shadows, dark part tops |
-| colour cast ``abs(c)`` | 0-0.08 | 0.20-0.35, either sign | one channel drops 2.5-4x more |
-| ambient | 0.35-0.60 | 0.12-0.28 | darker room |
-| diffuse | 0.30-0.60 | 0.65-0.90 | harsh directional light, high contrast |
-| shadows | on in 70 % | always on | (not outside; shown with the low sun) |
-| specular | 0.05-0.45 | same | (not shifted) |
-| table colour | the world's table (gearbox: a grey, HSV saturation 0.12) | HSV saturation 0.45-0.80, value 0.25-0.75, any hue, >= 0.2 RGB away from the world's table | coloured mats and benches |
-| backdrop (empty pixels) | white (1.0) | a smooth two-colour field, value <= 0.70 | a wall or floor behind the table |
-| blur | none | Gaussian sigma 1.0-2.0 px or motion blur 5-11 px (50 / 50) | defocus and head motion |
-| exposure gain | 1 | 0.55-0.75 or 1.30-1.60 (50 / 50) | auto-exposure misses |
-| sensor noise | none | Gaussian sigma 4-10 DN per channel | small sensor, high gain |
-| gamma | 1 | 0.60-0.80 or 1.25-1.60 (50 / 50) | other tone curve |
-| JPEG quality | 92 | 20-45 | a bandwidth-starved stream |
+| sun elevation (deg) | 25-85 | 12-22 | grazing light: long shadows, dark part tops |
+| colour cast ``abs(c)`` | 0-0.08 | 0.2-0.35, either sign | one channel drops 2.5-4x more |
+| ambient | 0.35-0.6 | 0.22-0.32 | darker room |
+| diffuse | 0.3-0.6 | 0.65-0.9 | harsh directional light, high contrast |
+| shadows | on in 70 % | always on | (not outside; goes with the low sun) |
+| specular | 0.05-0.45 | 0.05-0.45 | (not shifted) |
+| table colour | the world's table (gearbox: a grey of HSV saturation 0.12) | HSV saturation 0.45-0.8, value 0.25-0.75, any hue, >= 0.2 RGB away from the world's table | coloured mats and benches |
+| backdrop (empty pixels) | white (1.0) | a smooth two-colour field, HSV saturation 0.1-0.6, value 0.15-0.7 | a wall or floor behind the table |
+| blur (px) | none | Gaussian sigma 0.8-1.6 or motion blur 4-9 long (50 / 50) | defocus and head motion |
+| exposure gain | 1 | 0.75-0.88 or 1.2-1.45 (50 / 50) | auto-exposure misses |
+| sensor noise (DN) | none | Gaussian sigma 3-8 per channel | small sensor, high gain |
+| gamma | 1 | 0.7-0.85 or 1.15-1.35 (50 / 50) | other tone curve |
+| JPEG quality | 92 | 25-45 | a bandwidth-starved stream |
 
 Blur sizes are for a 320 px wide image and scale with the width. Degradations run after rendering in
 camera order (table recolour and backdrop are the scene; then blur, gain, noise, gamma, JPEG) and

@@ -178,3 +178,25 @@ def test_shifted_export_is_deterministic(world, exports: tuple[Path, Path], tmp_
     }
     export_dataset(world, tmp_path / "again", DatasetConfig(**cfg, domain="shifted"))
     assert _digest(tmp_path / "again", "images") == _digest(shifted, "images")
+
+
+def test_the_module_table_states_the_configured_ranges(world) -> None:
+    import colorsys
+
+    from clients.sim import domain_shift
+
+    doc = domain_shift.__doc__ or ""
+    cfg = DomainShiftConfig()
+
+    def span(r: tuple[float, float]) -> str:
+        return f"{r[0]:g}-{r[1]:g}"
+
+    shifted = [getattr(cfg, f.name) for f in domain_shift.DomainShiftConfig.__dataclass_fields__.values()]
+    ranges = [r for r in shifted if isinstance(r, tuple)]
+    train = TRAINING_LIGHTING
+    ranges += [train.elevation_deg, train.ambient, train.diffuse, train.specular, (0.0, max(train.cast))]
+    missing = [span(r) for r in ranges if span(r) not in doc]
+    assert not missing, f"the module table does not state {missing}"
+    assert f"{DatasetConfig().jpeg_quality} |" in doc
+    saturation = colorsys.rgb_to_hsv(*world.spec.table.color)[1]
+    assert f"saturation {saturation:.2f}" in doc
