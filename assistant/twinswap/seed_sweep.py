@@ -20,7 +20,7 @@ import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from assistant.perception.metrics import DetectorMetrics
 from assistant.twinswap.experiment import TRAININGS, ComparisonConfig, evaluate_weights, train_comparison
@@ -56,9 +56,11 @@ class SweepConfig(BaseModel):
             raise ValueError(f"seeds must be distinct, got {list(v)}")
         return v
 
-    def model_post_init(self, _: object) -> None:
+    @model_validator(mode="after")
+    def _weights_for_one_seed(self) -> SweepConfig:
         if self.comparison.weights and len(self.seeds) > 1:
             raise ValueError("given weights are the same for every seed: use them with one seed only")
+        return self
 
 
 class MetricSummary(BaseModel):

@@ -55,6 +55,7 @@ def _shifted_twin(data: Path) -> DatasetConfig:
     """The shifted-domain settings that render the same scenes as the export in ``data``."""
     from dataclasses import fields
 
+    from clients.sim import default_world_path, load_world
     from clients.sim.dataset import DatasetConfig
 
     path = data / "config.json"
@@ -62,6 +63,9 @@ def _shifted_twin(data: Path) -> DatasetConfig:
         fail(f"{data} has no config.json to render its shifted twin from: pass --data-shifted")
     try:
         saved = json.loads(path.read_text())
+        world = load_world(default_world_path()).name
+        if saved.get("world", world) != world:
+            fail(f"{data} shows world {saved['world']!r}, not {world!r}: pass --data-shifted")
         keep = {f.name for f in fields(DatasetConfig)} - {"domain", "shift"}
         values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in saved.items() if k in keep}
         return DatasetConfig(**values, domain="shifted")
