@@ -20,8 +20,9 @@ def _summary(p50: float | None) -> dict:
     return {"p50": p50, "p95": None if p50 is None else p50 * 2, "n": 0 if p50 is None else 3}
 
 
-def test_report_names_missing_figures_and_writes_every_plot(tmp_path: Path) -> None:
-    results = {
+def _results(learning: dict) -> dict:
+    """A complete results document with the given learning section."""
+    return {
         "quick": True,
         "data": "simulated cell, seed 0",
         "machine": {"cpus": 2, "load_average_start": [1.0, 1.0, 1.0], "load_average_end": [2.0, 1.0, 1.0]},
@@ -35,11 +36,15 @@ def test_report_names_missing_figures_and_writes_every_plot(tmp_path: Path) -> N
         "deficits": {"deficit_to_view_decision_ms": _summary(60.0), "deficit_to_inspection_result_ms": _summary(250.0)},
         "detector_batch_ms_per_image": {"1": _summary(30.0), "8": _summary(15.0)},
         "selection_ms_by_candidates": {"6": _summary(0.1), "1000": _summary(1.0)},
-        "learning": {"by_record_count": {"available": False, "reason": "no knob"},
-                     "by_trace_hours": {"available": False, "reason": "no traces"}},
+        "learning": learning,
         "profile": {"path": "frame path", "frames": 3, "top": [{"function": "f.py:1(g)", "calls": 3,
                     "cumulative_ms_per_frame": 10.0, "own_ms_per_frame": 1.0}]},
     }  # fmt: skip
+
+
+def test_report_names_missing_figures_and_writes_every_plot(tmp_path: Path) -> None:
+    results = _results({"by_record_count": {"available": False, "reason": "no knob"},
+                        "by_trace_hours": {"available": False, "reason": "no traces"}})  # fmt: skip
     plots = write_report(results, tmp_path)
     assert [p.name for p in plots] == [
         "fps_sustained.png",
@@ -61,25 +66,8 @@ def test_report_tables_and_plots_learning_by_record_count(tmp_path: Path) -> Non
          "fit_s": t * 0.1, "total_s": t}
         for n, t in ((100, 0.01), (1000, 0.1), (10_000, 1.0))
     ]  # fmt: skip
-    results = {
-        "quick": True,
-        "data": "simulated cell, seed 0",
-        "machine": {"cpus": 2, "load_average_start": [1.0, 1.0, 1.0], "load_average_end": [1.0, 1.0, 1.0]},
-        "speech_to_response_ms": {"with_10fps_frames": _summary(400.0), "without_frames": _summary(None)},
-        "frame_to_claim_ms": _summary(40.0),
-        "sustained_fps": {"by_rate": [{"offered_fps": 5.0, "sent_fps": 5.0, "analysed_fps": 4.9}],
-                          "max_sustained_fps": 5.0, "rule": "analysed >= 95% of sent"},
-        "concurrent_sessions": [{"sessions": 1, "per_session": [{"speech_to_response_ms": _summary(300.0)}],
-                                 "speech_to_response_ms_all": _summary(300.0), "frame_to_claim_ms_all": _summary(45.0),
-                                 "analysed_fps_per_session": [9.0], "rss_mb_max": 800.0}],
-        "deficits": {"deficit_to_view_decision_ms": _summary(60.0), "deficit_to_inspection_result_ms": _summary(250.0)},
-        "detector_batch_ms_per_image": {"1": _summary(30.0), "8": _summary(15.0)},
-        "selection_ms_by_candidates": {"6": _summary(0.1), "1000": _summary(1.0)},
-        "learning": {"by_record_count": {"available": True, "extracted_records": 107, "rows": rows},
-                     "by_trace_hours": {"available": False, "reason": "no traces"}},
-        "profile": {"path": "frame path", "frames": 3, "top": [{"function": "f.py:1(g)", "calls": 3,
-                    "cumulative_ms_per_frame": 10.0, "own_ms_per_frame": 1.0}]},
-    }  # fmt: skip
+    results = _results({"by_record_count": {"available": True, "extracted_records": 107, "rows": rows},
+                        "by_trace_hours": {"available": False, "reason": "no traces"}})  # fmt: skip
     plots = write_report(results, tmp_path)
     assert "learning_by_record_count.png" in [p.name for p in plots]
     assert (tmp_path / "learning_by_record_count.png").read_bytes()[:4] == b"\x89PNG"
