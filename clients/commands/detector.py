@@ -136,23 +136,26 @@ def export_cmd(
     _export(out, _dataset_config(n, seed, split, domain, width, height))
 
 
+# Options that eval and score share (one definition, the same help in both).
+_DATA = typer.Option(None, "--data", help="An existing export; default: export one into OUT/data.")
+_DATA_SHIFTED = typer.Option(
+    None, "--data-shifted", help="An existing shifted export; default: render DATA's shifted twin into OUT."
+)
+_DOMAINS = typer.Option("same,shifted", "--domains", help="Test domains to score: same, shifted.")
+_TASK = typer.Option("gearbox", "--task", help="Shipped KB whose confusable pairs define HP Err.")
+
+
 @app.command("eval")
 def eval_cmd(
     out: Path = typer.Option(..., "--out", help="Folder for detector.json and detector.md."),
-    data: Path | None = typer.Option(
-        None, "--data", help="An existing export; default: export one into OUT/data."
-    ),
-    data_shifted: Path | None = typer.Option(
-        None,
-        "--data-shifted",
-        help="An existing shifted export; default: render DATA's shifted twin into OUT.",
-    ),
-    domains: str = typer.Option("same,shifted", "--domains", help="Test domains to score: same, shifted."),
+    data: Path | None = _DATA,
+    data_shifted: Path | None = _DATA_SHIFTED,
+    domains: str = _DOMAINS,
     n: int = typer.Option(640, "--n", min=10, help="Images to export when --data is not given."),
     split: str = typer.Option("0.66,0.12,0.22", "--split", help="train,val,test fractions of the export."),
     seed: int = typer.Option(0, "--seed", help="Seed of the export and of the first training run."),
     seeds: int = typer.Option(1, "--seeds", min=1, help="Training runs: seeds SEED, SEED+1, ..."),
-    task: str = typer.Option("gearbox", "--task", help="Shipped KB whose confusable pairs define HP Err."),
+    task: str = _TASK,
     student: str = typer.Option("yolo26n.yaml", "--student"),
     teacher_model: str = typer.Option("yolo26s.yaml", "--teacher-model"),
     epochs: int = typer.Option(30, "--epochs", min=1, help="Plain-render student epochs."),
@@ -225,19 +228,13 @@ def eval_cmd(
 def score_cmd(
     out: Path = typer.Option(..., "--out", help="Folder for score.json and score.md."),
     weights: Path | None = typer.Option(None, "--weights", help="Default: the shipped student."),
-    data: Path | None = typer.Option(
-        None, "--data", help="An existing export; default: export one into OUT/data."
-    ),
-    data_shifted: Path | None = typer.Option(
-        None,
-        "--data-shifted",
-        help="An existing shifted export; default: render DATA's shifted twin into OUT.",
-    ),
-    domains: str = typer.Option("same,shifted", "--domains", help="Test domains to score: same, shifted."),
+    data: Path | None = _DATA,
+    data_shifted: Path | None = _DATA_SHIFTED,
+    domains: str = _DOMAINS,
     n: int = typer.Option(640, "--n", min=10, help="Images to export when --data is not given."),
     split: str = typer.Option("0,0,1", "--split", help="train,val,test fractions of the export."),
     seed: int = typer.Option(101, "--seed", help="Export seed (the shipped student was trained on seed 0)."),
-    task: str = typer.Option("gearbox", "--task", help="Shipped KB whose confusable pairs define HP Err."),
+    task: str = _TASK,
     imgsz: int = typer.Option(320, "--imgsz", min=32),
 ) -> None:
     """Score one trained detector on the test split of each test domain (the domain gap, no training)."""
