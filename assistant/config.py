@@ -67,6 +67,9 @@ class SpeechSettings(_Section):
     turn_silence_ms: int | None = Field(default=150, ge=32)
     partials: bool = True
     partial_interval_ms: int = Field(default=500, ge=100)
+    # A partial starts only while at most this many decodes run in the shared pool (0: an idle pool);
+    # see assistant.speech.load.
+    partial_max_running: int = Field(default=0, ge=0)
 
 
 class VisionSettings(_Section):
@@ -74,6 +77,11 @@ class VisionSettings(_Section):
     weights: str | None = None  # None -> shipped student weights
     imgsz: int = Field(default=320, ge=64)
     conf: float = Field(default=0.10, ge=0.0, le=1.0)
+    backend: Literal["onnxruntime", "torch"] = "onnxruntime"  # see assistant.perception.detector
+    # Detector intra-op threads (None: the runtime's choice). One: the service shares its cores with
+    # speech and other sessions, and one thread per call wastes no CPU on intra-op hand-offs
+    # (8-session soak: 4.1-4.4 analysed fps per session with 1, 3.8-4.1 with 2).
+    threads: int | None = Field(default=1, ge=1)
     max_fps: float = Field(default=15.0, gt=0)
     # Frames of up to this many sessions go through the detector in one call (assistant.vision).
     max_batch: int = Field(default=8, ge=1, le=64)
@@ -98,7 +106,10 @@ ENV_VARS: dict[str, str] = {
     "INSPECT_ZENOH_ENABLED": "zenoh_enabled",
     "INSPECT_STT_MODEL": "speech.model",
     "INSPECT_STT_THREADS": "speech.cpu_threads",
+    "INSPECT_STT_PARTIALS": "speech.partials",
     "INSPECT_DETECTOR_WEIGHTS": "vision.weights",
+    "INSPECT_DETECTOR_BACKEND": "vision.backend",
+    "INSPECT_DETECTOR_THREADS": "vision.threads",
     "INSPECT_TOKEN_FILE": "access.token_file",
     "INSPECT_FOXGLOVE_PORT": "live_view.port",
     "INSPECT_GLASSES_PAGE": "glasses_page",

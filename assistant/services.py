@@ -34,6 +34,7 @@ from protocols.transport import TransportError
 if TYPE_CHECKING:
     from assistant.live_view import LiveView
     from assistant.speech import PipelineConfig
+    from assistant.speech.load import RecognizerLoad
     from assistant.speech.stt import WhisperSTT
     from assistant.vision import FrameAnalyzer
     from assistant.zenoh_bridge import ZenohBridge
@@ -70,6 +71,7 @@ class Services:
     stt: WhisperSTT | None = None
     speech_config: PipelineConfig | None = None
     stt_executor: ThreadPoolExecutor | None = None
+    stt_load: RecognizerLoad | None = None  # decodes in flight on stt_executor (partials yield to it)
     analyzer: FrameAnalyzer | None = None
     bridge: ZenohBridge | None = None
     live_view: LiveView | None = None
@@ -117,6 +119,7 @@ class Services:
         cfg = self.config
         if cfg.speech.enabled:
             from assistant.speech import PipelineConfig, STTConfig, STTModelError, VADConfig, WhisperSTT
+            from assistant.speech.load import RecognizerLoad
             from assistant.speech.turns import EndOfTurnConfig
 
             # Bias recognition towards the task's words: part names and step names (DESIGN.md §10).
@@ -146,6 +149,7 @@ class Services:
             self.stt_executor = ThreadPoolExecutor(
                 max_workers=cfg.speech.num_workers, thread_name_prefix="stt"
             )
+            self.stt_load = RecognizerLoad(cfg.speech.num_workers, cfg.speech.partial_max_running)
         if cfg.vision.enabled:
             from assistant.vision import FrameAnalyzer
 

@@ -202,6 +202,7 @@ class Session:
                 loop=self.loop,
                 executor=svc.stt_executor,
                 turn_judge=judge,
+                load=svc.stt_load,
             )
             self.ingest.audio = self.speech_pipeline
             self._tasks.append(asyncio.create_task(self.speech.run(), name=f"speech-{self.id}"))

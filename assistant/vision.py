@@ -5,13 +5,14 @@ session gets its own :class:`~assistant.perception.PerceptionPipeline` so tracks
 sessions.
 
 Batching across sessions (flat combining): :meth:`FrameAnalyzer.analyze` may be called from several
-vision threads at once, one per session with a frame waiting. Each call queues its request and then
-takes the detector lock; whoever holds it runs *every* queued request - up to ``max_batch``, rounded
-down to a power of two so the traced network sees few input shapes - in one batched detector call,
-then the per-session tracking and role scoring, and hands each caller its own result. A caller whose
-request was served by another thread returns as soon as it gets the lock. The detector is therefore
-used by one thread at a time (ultralytics models are not re-entrant), also by :meth:`analyze_once`
-(the robot's verify path), and a frame never waits behind more than one batch.
+vision threads at once, one per session with a frame waiting. Each call decodes its JPEG in its own
+thread (OpenCV releases the GIL), queues the image and then takes the detector lock; whoever holds it
+runs *every* queued image - up to ``max_batch``, rounded down to a power of two so the network sees
+few input shapes - in one batched detector call and hands each caller its detections. Only the
+detector call is serialised: each caller then runs its own session's tracking and role scoring in
+its own thread, so the next batch can start meanwhile. The detector is used by one thread at a time
+(also by :meth:`analyze_once`, the robot's verify path), and a frame never waits behind more than
+one batch.
 
 Geometry: a ``camera.pose`` event from the glasses (same capture timestamp, or the latest before the
 frame) makes the pose *known*; otherwise the evidence carries ``source="none"``.
@@ -35,19 +36,26 @@ from assistant.perception import (
     PerceptionPipeline,
 )
 from kb import TaskKB
-from protocols import CameraGeometry, CameraIntrinsics, Evidence, Pose, ProtocolError
+from protocols import CameraGeometry, CameraIntrinsics, Detection, Evidence, Pose, ProtocolError
 
 __all__ = ["FrameAnalyzer", "FrameRequest", "batch_size_for", "decode_jpeg"]
 
 
+MIN_FRAME_SIDE = 8  # the detector's smallest input (assistant.perception.Detector)
+
+
 def decode_jpeg(jpeg: bytes) -> np.ndarray:
-    """RGB uint8 image of a JPEG; anything OpenCV cannot decode is a ``bad_jpeg`` ProtocolError."""
+    """RGB uint8 image of a JPEG; anything OpenCV cannot decode, or smaller than
+    ``MIN_FRAME_SIDE`` a side, is a ``bad_jpeg`` ProtocolError."""
     import cv2
 
     buf = np.frombuffer(jpeg, dtype=np.uint8)
     bgr = cv2.imdecode(buf, cv2.IMREAD_COLOR)
     if bgr is None or bgr.ndim != 3:
         raise ProtocolError("bad_jpeg", "frame payload is not a decodable JPEG image")
+    if min(bgr.shape[:2]) < MIN_FRAME_SIDE:  # would fail the whole detector batch it joins
+        h, w = bgr.shape[:2]
+        raise ProtocolError("bad_jpeg", f"frame is {w}x{h} px; frames need >= {MIN_FRAME_SIDE} px a side")
     return bgr[:, :, ::-1].copy()
 
 
@@ -59,14 +67,11 @@ def batch_size_for(waiting: int, max_batch: int) -> int:
 
 @dataclass
 class FrameRequest:
-    """One session's frame waiting for analysis, and where its result goes."""
+    """One session's decoded frame waiting for the detector, and where its detections go."""
 
     session: str
-    jpeg: bytes
-    t_ns: int
-    pose: Pose | None = None
-    intrinsics: CameraIntrinsics | None = None
-    result: Future[Evidence] = field(default_factory=Future)
+    rgb: np.ndarray
+    detections: Future[list[Detection]] = field(default_factory=Future)
 
 
 class FrameAnalyzer:
@@ -102,7 +107,9 @@ class FrameAnalyzer:
     def build(cls, kb: TaskKB, settings: VisionSettings) -> FrameAnalyzer:
         from pathlib import Path
 
-        det_cfg = DetectorConfig(imgsz=settings.imgsz, conf=settings.conf)
+        det_cfg = DetectorConfig(
+            imgsz=settings.imgsz, conf=settings.conf, backend=settings.backend, threads=settings.threads
+        )
         config = PerceptionConfig(
             weights=Path(settings.weights) if settings.weights else None, detector=det_cfg
         )
@@ -146,46 +153,41 @@ class FrameAnalyzer:
         pose: Pose | None = None,
         intrinsics: CameraIntrinsics | None = None,
     ) -> Evidence:
-        """Evidence of one session frame; blocks until a batch holding it has run (see module doc)."""
-        request = FrameRequest(session, jpeg, t_ns, pose, intrinsics)
+        """Evidence of one session frame; blocks until a batch holding it has run (see module doc).
+
+        Calls for one session must not overlap (its tracker is stateful); the vision processor
+        analyses one frame of a session at a time.
+        """
+        rgb = decode_jpeg(jpeg)  # a bad JPEG fails here, before it can reach a batch
+        request = FrameRequest(session, rgb)
         with self._queue_lock:
             self._waiting.append(request)
-        while not request.result.done():
+        while not request.detections.done():
             with self._detector_lock:
-                if request.result.done():
+                if request.detections.done():
                     break
                 with self._queue_lock:
                     n = batch_size_for(len(self._waiting), self.max_batch)
                     batch, self._waiting = self._waiting[:n], self._waiting[n:]
                 self._run_batch(batch)
-        return request.result.result()
+        detections = request.detections.result()
+        pipeline, provider = self._pipeline(session)
+        provider.set_pose(pose, intrinsics)
+        return pipeline.process(rgb, t_ns, detections=detections)
 
     def _run_batch(self, batch: list[FrameRequest]) -> None:
-        """Decode, one detector call for all decodable frames, then each session's pipeline."""
+        """One detector call for every image of the batch; each request gets its own detections."""
         if not batch:
             return
-        decoded: list[tuple[FrameRequest, np.ndarray]] = []
-        for req in batch:
-            try:
-                decoded.append((req, decode_jpeg(req.jpeg)))
-            except Exception as exc:
-                req.result.set_exception(exc)
-        if not decoded:
-            return
-        self.batches[len(decoded)] = self.batches.get(len(decoded), 0) + 1
+        self.batches[len(batch)] = self.batches.get(len(batch), 0) + 1
         try:
-            detections = self.detector.detect_many([rgb for _, rgb in decoded])
+            detections = self.detector.detect_many([req.rgb for req in batch])
         except Exception as exc:
-            for req, _ in decoded:
-                req.result.set_exception(exc)
+            for req in batch:
+                req.detections.set_exception(exc)
             return
-        for (req, rgb), dets in zip(decoded, detections, strict=True):
-            try:
-                pipeline, provider = self._pipeline(req.session)
-                provider.set_pose(req.pose, req.intrinsics)
-                req.result.set_result(pipeline.process(rgb, req.t_ns, detections=dets))
-            except Exception as exc:
-                req.result.set_exception(exc)
+        for req, dets in zip(batch, detections, strict=True):
+            req.detections.set_result(dets)
 
     def analyze_once(
         self, jpeg: bytes, t_ns: int, geometry: CameraGeometry | None = None, claims: list[str] | None = None

@@ -11,9 +11,13 @@ Choices (paper is silent):
   ``nms=None``); this is also the branch PI-TwinSwap trains with full gradients (DESIGN.md §9).
   Agnostic NMS keeps one box per slot, so a gear that looks like its twin yields *one* detection
   whose class distribution carries the doubt, not two boxes.
-* With ``jit`` the fused network is traced and frozen once per input shape (TorchScript) after
-  ``jit_after`` eager calls of that shape; outputs match eager execution to float precision and
-  one-off calls never pay for a trace. Frozen only, not ``optimize_for_inference``: with torch
+* ``backend="onnxruntime"`` (default) runs the fused network in ONNX Runtime, exported from the
+  loaded checkpoint and cached on disk (see :mod:`assistant.perception._onnx`): about five times
+  less CPU per frame than TorchScript here, same outputs to float precision. ``backend="torch"``
+  keeps the network in torch (eager or traced, below), e.g. to compare against.
+* With ``backend="torch"`` and ``jit`` the fused network is traced and frozen once per input
+  shape (TorchScript) after ``jit_after`` eager calls of that shape; outputs match eager execution
+  to float precision and one-off calls never pay for a trace. Frozen only, not ``optimize_for_inference``: with torch
   2.14 on CPU its MKL-DNN conversion made a 480x360 frame slightly *slower* than eager (paired
   ratio 1.02-1.05), while the frozen trace takes 0.83-0.85 of eager time.
 * ``confidence`` is the largest per-class sigmoid (the detector's own score), ``class_probs`` is the
@@ -27,12 +31,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.perception._env import configure_ultralytics_env
 from assistant.perception._errors import PerceptionError
+from assistant.perception._onnx import OnnxNetwork
 from protocols import Detection
 
 __all__ = ["DEFAULT_WEIGHTS", "Detector", "DetectorConfig", "RawDetections"]
@@ -49,7 +55,8 @@ class DetectorConfig(BaseModel):
     conf: float = Field(default=0.10, ge=0.0, le=1.0)
     nms_iou: float = Field(default=0.7, gt=0.0, le=1.0)
     max_det: int = Field(default=50, ge=1, le=1000)
-    threads: int | None = Field(default=None, ge=1)  # torch intra-op threads; None keeps torch's choice
+    backend: Literal["onnxruntime", "torch"] = "onnxruntime"
+    threads: int | None = Field(default=None, ge=1)  # intra-op threads; None keeps the runtime's choice
     jit: bool = True  # trace + freeze per input shape: ~15% less CPU time than eager, same outputs
     jit_after: int = Field(default=3, ge=0)  # eager calls of a shape before tracing it (short runs skip it)
 
@@ -97,7 +104,7 @@ class Detector:
         path = Path(weights) if weights is not None else DEFAULT_WEIGHTS
         if not path.is_file():
             raise PerceptionError("weights_missing", f"detector weights not found: {path}")
-        if self.config.threads is not None:
+        if self.config.threads is not None and self.config.backend == "torch":
             torch.set_num_threads(self.config.threads)
         try:
             model, _ = load_checkpoint(str(path), device=torch.device("cpu"), fuse=False)
@@ -116,9 +123,21 @@ class Detector:
         self.nc = int(head.nc)
         self._traced: dict[tuple[int, ...], object] = {}
         self._calls: dict[tuple[int, ...], int] = {}
+        self._onnx: OnnxNetwork | None = None
+        if self.config.backend == "onnxruntime":
+            side = math.ceil(self.config.imgsz / self.stride) * self.stride
+            try:
+                self._onnx = OnnxNetwork(self._model, path, (side, side), self.config.threads)
+            except Exception as exc:  # an architecture the exporter cannot express: one typed error
+                raise PerceptionError(
+                    "weights_invalid", f"cannot run {path} in ONNX Runtime: {exc}"
+                ) from None
 
     def _forward(self, x):  # -> (decoded (B, 4+nc, A), logits (B, nc, A))
         torch = self._torch
+        if self._onnx is not None:
+            decoded, scores = self._onnx(x.numpy())
+            return torch.from_numpy(decoded), torch.from_numpy(scores)
         key = tuple(x.shape)
         seen = self._calls.get(key, 0)
         self._calls[key] = seen + 1

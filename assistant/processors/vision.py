@@ -2,7 +2,8 @@
 
 Why latest-frame-wins: perception (~20-30 ms a frame) may fall behind the camera. While one frame is
 analysed, a newer frame replaces the waiting one and the replaced frame is counted as dropped, so
-the operator always gets the verdict of the newest view, never a growing backlog. The detector runs
+the operator always gets the verdict of the newest view, never a growing backlog. The next frame's
+analysis overlaps the previous frame's reasoning (see :meth:`VisionProcessor.run`). The detector runs
 on the service's vision executor (one thread: the detector is not re-entrant and keeps tracing
 state), off the event loop; the evidence comes back to the loop and goes to the evidence consumer.
 
@@ -93,13 +94,32 @@ class VisionProcessor:
         self._ready.set()
 
     async def run(self) -> None:
-        """Analyse waiting frames until :meth:`stop` (one at a time, newest first)."""
-        while not self._closed:
-            await self._ready.wait()
-            self._ready.clear()
-            slot, self._slot = self._slot, None
-            if slot is not None:
-                await self.process_frame(*slot)
+        """Analyse waiting frames until :meth:`stop` (one at a time, newest first).
+
+        Analysis and reasoning overlap: while frame n's evidence is traced and verified on the event
+        loop, frame n+1 is already in the detector. Evidence is still consumed strictly in frame
+        order (n's consumer finishes before n+1's starts), so the claim tracker sees the same sequence
+        as without the overlap.
+        """
+        consuming: asyncio.Task[None] | None = None
+        try:
+            while not self._closed:
+                await self._ready.wait()
+                self._ready.clear()
+                slot, self._slot = self._slot, None
+                if slot is None:
+                    continue
+                evidence = await self._analyse(*slot[:2])
+                if consuming is not None:
+                    await consuming
+                    consuming = None
+                if evidence is not None:
+                    consuming = asyncio.create_task(self._consume(evidence, slot[2]))
+            if consuming is not None:
+                await consuming
+        finally:
+            if consuming is not None and not consuming.done():
+                await asyncio.wait([consuming])  # cancelled mid-frame: let that frame's reasoning end
 
     def stop(self) -> None:
         self._closed = True
@@ -109,6 +129,13 @@ class VisionProcessor:
         self, t_ns: int, jpeg: bytes, arrived_mono: float | None = None
     ) -> Evidence | None:
         """Analyse one frame and hand its evidence on; errors go to the client, never end the session."""
+        evidence = await self._analyse(t_ns, jpeg)
+        if evidence is not None:
+            await self._consume(evidence, arrived_mono)
+        return evidence
+
+    async def _analyse(self, t_ns: int, jpeg: bytes) -> Evidence | None:
+        """The frame's evidence from the shared analyser (off the loop), or None after an error event."""
         loop = asyncio.get_running_loop()
         try:
             evidence = await loop.run_in_executor(
@@ -122,6 +149,10 @@ class VisionProcessor:
             await self.events.error("perception_failed", f"{type(exc).__name__}: {exc}")
             return None
         self.frames_processed += 1
+        return evidence
+
+    async def _consume(self, evidence: Evidence, arrived_mono: float | None) -> None:
+        """Trace the evidence and hand it to reasoning; a reasoning error is reported, not raised."""
         self.trace.record(Topic.PERCEPTION_EVIDENCE, evidence, evidence.t_ns)
         self.trace.record(
             Topic.PERCEPTION_DETECTIONS,
@@ -141,4 +172,3 @@ class VisionProcessor:
         except Exception as exc:  # a reasoning bug on one frame must not stop the vision path
             log.exception("reasoning failed on a frame")
             await self.events.error("reasoning_failed", f"{type(exc).__name__}: {exc}")
-        return evidence

@@ -10,6 +10,7 @@ from assistant.speech._env import apply_thread_env_defaults
 
 apply_thread_env_defaults()
 
+from assistant.speech.load import RecognizerLoad  # noqa: E402
 from assistant.speech.pipeline import (  # noqa: E402
     PipelineClosedError,
     PipelineConfig,
@@ -46,6 +47,7 @@ __all__ = [
     "PipelineClosedError",
     "PipelineConfig",
     "PipelineStats",
+    "RecognizerLoad",
     "STTConfig",
     "STTModelError",
     "SpeechError",

@@ -6,8 +6,9 @@ a small per-session queue drained by one task at a time on an executor (so one s
 stay in order while several sessions share a thread pool and one loaded model).
 
 Load shedding (memory stays bounded by ``max_pending_utterances`` × ``max_utterance_s``):
-* a partial is only started when this session's recogniser is idle; otherwise it is skipped and
-  counted — partials are a courtesy, finals are the contract. None starts during a pause in speech
+* a partial is only started when this session's recogniser is idle and, with a shared
+  :class:`~assistant.speech.load.RecognizerLoad`, while the shared pool is idle enough; otherwise
+  it is skipped and counted — partials are a courtesy, finals are the contract. None starts during a pause in speech
   (the VAD's silence hang-over), where it would only delay the final;
 * a final always queues; when ``max_pending_utterances`` finals are already waiting, the oldest waiting
   one is dropped, counted, and reported as ``UtteranceDropped`` so the client knows it was not heard.
@@ -53,6 +54,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.speech._timeline import SampleTimeline
+from assistant.speech.load import RecognizerLoad
 from assistant.speech.stt import SpeechToText, Transcript
 from assistant.speech.turns import EndOfTurnConfig, TurnJudge
 from assistant.speech.vad import (
@@ -203,8 +205,10 @@ class SpeechPipeline:
         executor: Executor | None = None,
         vad: StreamingVAD | None = None,
         turn_judge: TurnJudge | None = None,
+        load: RecognizerLoad | None = None,
     ) -> None:
         self.config = config
+        self._load = load
         self._stt = stt
         self._on_event = on_event
         self._loop = loop
@@ -421,9 +425,10 @@ class SpeechPipeline:
         """A speculative decode beside the session's worker (see ``_maybe_speculate``)."""
         assert job.key is not None
         try:
-            result: Transcript | None = self._stt.transcribe(
-                job.audio, partial=False, vocabulary=self.config.vocabulary
-            )
+            with self._decoding():
+                result: Transcript | None = self._stt.transcribe(
+                    job.audio, partial=False, vocabulary=self.config.vocabulary
+                )
         except Exception:  # the final will be decoded on its own
             result = None
         with self._lock:
@@ -449,7 +454,8 @@ class SpeechPipeline:
             return
         with self._lock:
             self._last_partial_at = position
-            if self._running or self._jobs or self._open_id is None:
+            busy = self._load is not None and not self._load.admits_partial  # the shared pool is busy
+            if self._running or self._jobs or self._open_id is None or busy:
                 self._stats.partials_skipped += 1
                 return
             audio = self._vad.current_audio()
@@ -459,6 +465,9 @@ class SpeechPipeline:
             self._start_worker_locked()
 
     # -- worker -----------------------------------------------------------------------------------
+
+    def _decoding(self) -> contextlib.AbstractContextManager[None]:
+        return self._load.decoding() if self._load is not None else contextlib.nullcontext()
 
     def _start_worker_locked(self) -> None:
         if self._running or self._stopping:
@@ -493,9 +502,10 @@ class SpeechPipeline:
                 self._running_spec = job.key if job.kind == "speculative" else None
             started = time.monotonic_ns()
             try:
-                result = self._stt.transcribe(
-                    job.audio, partial=job.kind == "partial", vocabulary=self.config.vocabulary
-                )
+                with self._decoding():
+                    result = self._stt.transcribe(
+                        job.audio, partial=job.kind == "partial", vocabulary=self.config.vocabulary
+                    )
             except Exception as exc:  # report, keep serving the session
                 with self._lock:
                     self._stats.errors += 1

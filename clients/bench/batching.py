@@ -1,8 +1,10 @@
 """Detector cost per image against batch size: what batching frames of several sessions buys.
 
 The shipped detector runs on rendered 320x240 frames of the simulated session, batch sizes 1, 2, 4,
-8 (the power-of-two sizes :mod:`assistant.vision` forms); each size is warmed past its TorchScript
-trace before timing. Reported: milliseconds per image (batch time / batch size).
+8 (the power-of-two sizes :mod:`assistant.vision` forms); each size is warmed (past the TorchScript
+trace for the torch backend) before timing. Reported: milliseconds per image (batch time / batch
+size). The suite measures the service's backend (ONNX Runtime) and the torch backend in one run, so
+their ratio is read on the same machine load.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Literal
 
 from clients.bench.stats import Summary, summarize
 
@@ -17,7 +20,10 @@ __all__ = ["measure_batching"]
 
 
 def measure_batching(
-    session_folder: Path, sizes: Sequence[int] = (1, 2, 4, 8), runs: int = 10
+    session_folder: Path,
+    sizes: Sequence[int] = (1, 2, 4, 8),
+    runs: int = 10,
+    backend: Literal["onnxruntime", "torch"] = "onnxruntime",
 ) -> dict[str, Summary]:
     from assistant.perception import Detector, DetectorConfig
     from assistant.vision import decode_jpeg
@@ -28,7 +34,7 @@ def measure_batching(
     ]
     if not images:
         raise ValueError(f"{session_folder}: no frames")
-    detector = Detector(None, DetectorConfig())
+    detector = Detector(None, DetectorConfig(backend=backend))
     out: dict[str, Summary] = {}
     for size in sizes:
         batch = [images[i % len(images)] for i in range(size)]

@@ -379,7 +379,9 @@ class _Driver:
     def _connect(self):
         from websockets.sync.client import connect
 
-        ws = connect(self.config.url, max_size=None, open_timeout=30).__enter__()  # closed by _end_session
+        ws = connect(
+            self.config.url, max_size=None, open_timeout=30, compression=None
+        ).__enter__()  # closed by _end_session
         created = self._recv_until(ws, lambda e: e.get("type") == "session.created")
         if created is None:
             raise RuntimeError("no session.created from the service")

@@ -108,13 +108,22 @@ def write_report(results: dict[str, Any], out: Path) -> list[Path]:
            "frame->claim p50": (ns, [c["frame_to_claim_ms_all"]["p50"] for c in conc])}, log=False)  # fmt: skip
     plots.append(p)
     batch = results["detector_batch_ms_per_image"]
+    torch_batch = results.get("detector_batch_ms_per_image_torch") or {}
     lines += ["", "## Detector cost per image by batch size (frames of several sessions in one call)", "",
-              "| batch | p50 ms/image | p95 ms/image |", "|---|---|---|"]  # fmt: skip
-    lines += [f"| {k} | {_fmt(v['p50'])} | {_fmt(v['p95'])} |" for k, v in batch.items()]
+              "ONNX Runtime is the service's backend; torch (frozen TorchScript trace) is measured in the "
+              "same run for comparison.", "",
+              "| batch | ONNX Runtime p50 ms/image | p95 | torch p50 ms/image | torch / ONNX Runtime |",
+              "|---|---|---|---|---|"]  # fmt: skip
+    for k, v in batch.items():
+        t = torch_batch.get(k) or {}
+        ratio = t["p50"] / v["p50"] if t.get("p50") and v.get("p50") else None
+        lines.append(f"| {k} | {_fmt(v['p50'])} | {_fmt(v['p95'])} | {_fmt(t.get('p50'))} | {_fmt(ratio)} |")
     bs = [int(k) for k in batch]
+    series = {"ONNX Runtime p50": (bs, [batch[k]["p50"] for k in batch])}
+    if torch_batch:
+        series["torch p50"] = ([int(k) for k in torch_batch], [v["p50"] for v in torch_batch.values()])
     p = out / "detector_batching.png"
-    _plot(p, "detector cost per image", "batch size", "ms per image",
-          {"p50": (bs, [batch[k]["p50"] for k in batch])}, log=False)  # fmt: skip
+    _plot(p, "detector cost per image", "batch size", "ms per image", series, log=False)
     plots.append(p)
     sel = results["selection_ms_by_candidates"]
     sizes = [int(k) for k in sel]

@@ -90,7 +90,7 @@ async def run_service_bench(config: ServiceBenchConfig) -> ServiceBenchResult:
     finals: list[tuple[int, int]] = []  # (utterance id, capture ns of the detected end)
     done = asyncio.Event()
 
-    async with connect(config.url, max_size=None) as ws:
+    async with connect(config.url, max_size=None, compression=None) as ws:
         created = parse_server_event(await ws.recv())
         if created.type != "session.created":
             raise RuntimeError(f"expected session.created, got {created.type}")

@@ -165,6 +165,9 @@ def run_suite(config: SuiteConfig, log: Callable[[str], None] = print) -> dict[s
         results["concurrent_sessions"] = conc
     log("detector cost by batch size ...")
     results["detector_batch_ms_per_image"] = measure_batching(folder, runs=3 if config.quick else 20)
+    results["detector_batch_ms_per_image_torch"] = measure_batching(
+        folder, runs=3 if config.quick else 20, backend="torch"
+    )
     log("deficit -> decision / result ...")
     results["deficits"] = measure_deficit_latency(2 if config.quick else 12, seed=config.seed)
     log("selection cost by candidate count ...")

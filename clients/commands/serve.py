@@ -134,6 +134,9 @@ def serve(
                     log_level=log_level,
                     ws_max_size=cfg.limits.hard_max_message_bytes + 1024,
                     ws_ping_interval=20.0,
+                    # Frames are JPEG and audio is PCM: deflate buys nothing on them and costs both
+                    # ends CPU that perception and speech need (profiled under an 8-session soak).
+                    ws_per_message_deflate=False,
                     lifespan="on",
                 )
             )

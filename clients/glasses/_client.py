@@ -76,7 +76,7 @@ async def stream_recording(
     url = config.url + (f"?task={config.task}" if config.task and "?" not in config.url else "")
     result = StreamResult()
     last_event = [time.perf_counter()]
-    async with connect(url, max_size=None, open_timeout=config.connect_timeout_s) as ws:
+    async with connect(url, max_size=None, open_timeout=config.connect_timeout_s, compression=None) as ws:
         first = await asyncio.wait_for(ws.recv(), timeout=config.connect_timeout_s)
         created = parse_server_event(first)
         if created.type != "session.created":

@@ -23,6 +23,12 @@ Header: profile ``inspect`` (the channels of ``protocols.CHANNELS``), library ``
 and an ``inspect`` metadata record with the session id, protocol version and trace-format version. The optional ``SessionInfo`` given at construction is
 the first record, logged at its ``started_ns``.
 
+Why the writer wakes in batches: a session queues a few hundred records a second (frames, audio
+chunks, evidence). Waking the writer thread for each one cost the event loop a thread hand-off per
+record - about a sixth of the loop's busy time under an 8-session load. The thread wakes every
+``wake_interval_s`` (50 ms) or when ``wake_items`` records wait, and drains the queue in one go, so a
+record reaches the file and the taps within about 50 ms; flushes and close still wake it at once.
+
 Taps (:meth:`TraceWriter.add_tap`): a live view sees every record exactly as it is written, as a
 :class:`TappedRecord` holding the channel and the encoded bytes. Taps run on the writer thread, after
 the record reached the MCAP writer (so they never slow the caller, and they keep running when the
@@ -87,6 +93,10 @@ class TraceConfig(BaseModel):
     queue_items: int = Field(default=4096, ge=1)
     queue_bytes: int = Field(default=64 * 1024 * 1024, ge=1024)
     fsync: bool = False
+    # The writer thread wakes every ``wake_interval_s`` or when ``wake_items`` records wait, and
+    # takes everything queued at once (see the module docstring).
+    wake_interval_s: float = Field(default=0.05, gt=0.0, le=60.0)
+    wake_items: int = Field(default=64, ge=1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,6 +166,7 @@ class TraceWriter:
         self._cond = threading.Condition()
         self._queue: deque[object] = deque()
         self._queued_bytes = 0
+        self._urgent = False  # a flush or close is queued: the writer takes the queue at once
         self._closed = False
         self._flush_done: list[threading.Event] = []
         self._n_queued = self._n_written = self._n_dropped = self._n_failed = self._n_flushes = 0
@@ -199,7 +210,8 @@ class TraceWriter:
             self._queue.append(record)
             self._queued_bytes += len(data)
             self._n_queued += 1
-            self._cond.notify()
+            if len(self._queue) >= self.config.wake_items:
+                self._cond.notify()
         return True
 
     def write_image(
@@ -228,6 +240,7 @@ class TraceWriter:
                 return True
             self._queue.append(_FLUSH)
             self._flush_done.append(done)
+            self._urgent = True
             self._cond.notify()
         return done.wait(timeout) if wait else True
 
@@ -259,6 +272,7 @@ class TraceWriter:
             if not self._closed:
                 self._closed = True
                 self._queue.append(_STOP)
+                self._urgent = True
                 self._cond.notify()
         self._thread.join(timeout)
         return self.stats
@@ -273,32 +287,39 @@ class TraceWriter:
 
     def _run(self) -> None:
         interval = self.config.flush_interval_s
+        wake = self.config.wake_interval_s
         next_flush = time.monotonic() + interval
         dirty = False
         while True:
             with self._cond:
-                while not self._queue:
-                    remaining = next_flush - time.monotonic()
+                deadline = min(next_flush, time.monotonic() + wake)
+                while len(self._queue) < self.config.wake_items and not self._urgent:
+                    remaining = deadline - time.monotonic()
                     if remaining <= 0:
                         break
                     self._cond.wait(remaining)
-                item = self._queue.popleft() if self._queue else None
+                self._urgent = False
+                items = list(self._queue)
+                self._queue.clear()
+                self._queued_bytes = 0
+            for item in items:
+                if item is _STOP:
+                    self._finish()
+                    return
                 if isinstance(item, _Record):
-                    self._queued_bytes -= len(item.data)
-            if item is _STOP:
-                self._finish()
-                return
-            if isinstance(item, _Record):
-                self._add(item)
-                dirty = True
-            if item is _FLUSH or time.monotonic() >= next_flush:
-                if dirty or item is _FLUSH:
+                    self._add(item)
+                    dirty = True
+                elif item is _FLUSH:
+                    self._flush()
+                    dirty = False
+                    next_flush = time.monotonic() + interval
+                    with self._cond:
+                        self._flush_done.pop(0).set()
+            if time.monotonic() >= next_flush:
+                if dirty:
                     self._flush()
                 dirty = False
                 next_flush = time.monotonic() + interval
-            if item is _FLUSH:
-                with self._cond:
-                    self._flush_done.pop(0).set()
 
     def _add(self, record: _Record) -> None:
         self._write_to_file(record)

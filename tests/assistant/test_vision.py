@@ -6,6 +6,7 @@ import threading
 import time
 
 import cv2
+import numpy as np
 import pytest
 
 from assistant.config import VisionSettings
@@ -44,8 +45,13 @@ def _wait_for(predicate, timeout_s: float = 30.0) -> None:
         time.sleep(0.005)
 
 
-def _analyze_together(analyzer: FrameAnalyzer, requests: list[tuple[str, bytes, dict]]) -> list[object]:
-    """Queue every request while the detector is held, then let them run: one batch."""
+def _analyze_together(
+    analyzer: FrameAnalyzer, requests: list[tuple[str, bytes, dict]], queued: int | None = None
+) -> list[object]:
+    """Queue every request while the detector is held, then let them run: one batch.
+
+    ``queued``: how many requests reach the queue (a frame that does not decode fails before it).
+    """
     results: list[object] = [None] * len(requests)
 
     def call(i: int, session: str, jpeg: bytes, pose: dict) -> None:
@@ -58,7 +64,7 @@ def _analyze_together(analyzer: FrameAnalyzer, requests: list[tuple[str, bytes, 
     with analyzer.detector_lock:
         for t in threads:
             t.start()
-        _wait_for(lambda: analyzer.waiting == len(requests))
+        _wait_for(lambda: analyzer.waiting == (len(requests) if queued is None else queued))
     for t in threads:
         t.join(timeout=60)
         assert not t.is_alive()
@@ -87,11 +93,17 @@ def test_waiting_frames_of_four_sessions_run_in_one_detector_call(analyzer: Fram
 
 def test_a_bad_frame_fails_only_its_own_request(analyzer: FrameAnalyzer, frames) -> None:
     jpeg, pose = frames[0]
-    results = _analyze_together(analyzer, [("good", jpeg, pose), ("bad", b"not a jpeg", pose)])
+    tiny = _jpeg(np.zeros((4, 6, 3), np.uint8))  # decodes, but too small for the detector
+    before = dict(analyzer.batches)
+    requests = [("good", jpeg, pose), ("bad", b"not a jpeg", pose), ("tiny", tiny, pose)]
+    results = _analyze_together(analyzer, requests, queued=1)
     assert isinstance(results[0], Evidence) and results[0].detections
     assert isinstance(results[1], ProtocolError) and results[1].code == "bad_jpeg"
-    analyzer.forget("good")
-    analyzer.forget("bad")
+    assert isinstance(results[2], ProtocolError) and results[2].code == "bad_jpeg"
+    assert "4 px" in results[2].message or "6x4" in results[2].message
+    assert analyzer.batches.get(1, 0) == before.get(1, 0) + 1  # the good frame ran alone
+    for s in ("good", "bad", "tiny"):
+        analyzer.forget(s)
 
 
 def test_each_session_keeps_its_own_tracker(analyzer: FrameAnalyzer, frames) -> None:

@@ -121,3 +121,23 @@ def test_serve_reports_bad_tasks_without_a_traceback(tmp_path: Path) -> None:
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2
     assert err.count("\n") == 1 and "--task (command line): task: Value error, unknown task 'nosuch'" in err
+
+
+def test_serve_declines_websocket_compression_for_jpeg_and_pcm(tmp_path: Path) -> None:
+    """Deflate on JPEG frames and PCM audio costs both ends CPU and saves nothing: it is refused."""
+    import asyncio
+
+    from websockets.asyncio.client import connect
+
+    zenoh = f"tcp/127.0.0.1:{free_port()}"
+    args = ["--port", "0", "--zenoh-listen", zenoh, "--trace-dir", "traces", *LEAN]
+
+    async def negotiated(url: str) -> tuple[str | None, list[object]]:
+        async with connect(url, compression="deflate") as ws:  # a browser-like client offers it
+            header = ws.response.headers.get("Sec-WebSocket-Extensions")
+            return header, list(ws.protocol.extensions)
+
+    with _running(args, cwd=tmp_path) as (_proc, lines):
+        url = _field(lines, "websocket")
+        header, extensions = asyncio.run(negotiated(url))
+    assert header is None and extensions == []

@@ -96,10 +96,48 @@ def test_traced_and_eager_inference_agree() -> None:
     from assistant.perception import DetectorConfig
 
     rgb = render(GEARS_IN, 45.0, 60.0).rgb
-    eager = Detector(config=DetectorConfig(jit=False)).detect_raw([rgb])[0]
-    traced_det = Detector(config=DetectorConfig(jit=True, jit_after=0))
+    eager = Detector(config=DetectorConfig(backend="torch", jit=False)).detect_raw([rgb])[0]
+    traced_det = Detector(config=DetectorConfig(backend="torch", jit=True, jit_after=0))
     traced = traced_det.detect_raw([rgb])[0]
     assert traced_det._traced  # the trace was really used
     assert len(eager) == len(traced)
     assert np.allclose(eager.logits, traced.logits, atol=1e-3)
     assert np.allclose(eager.boxes, traced.boxes, atol=1e-2)
+
+
+def test_onnxruntime_and_eager_inference_agree_and_the_export_is_cached(tmp_path, monkeypatch) -> None:
+    from assistant.perception import DetectorConfig
+
+    monkeypatch.setenv("INSPECT_CACHE_DIR", str(tmp_path))
+    rgbs = [render(GEARS_IN, 45.0, 60.0).rgb, render(GEARS_IN, 135.0, 50.0).rgb]
+    eager = Detector(config=DetectorConfig(backend="torch", jit=False)).detect_raw(rgbs)
+    first = Detector(config=DetectorConfig(backend="onnxruntime"))
+    assert first._onnx is not None and not first._onnx.cached
+    assert first._onnx.cache_path.is_file() and first._onnx.cache_path.parent == tmp_path / "detector"
+    again = Detector(config=DetectorConfig(backend="onnxruntime"))
+    assert again._onnx is not None and again._onnx.cached  # no second export
+    for det in (first, again):
+        for e, o in zip(eager, det.detect_raw(rgbs), strict=True):
+            assert len(e) == len(o) > 0
+            assert np.allclose(e.logits, o.logits, atol=1e-3)
+            assert np.allclose(e.boxes, o.boxes, atol=1e-2)
+            assert (e.cls == o.cls).all()
+
+
+def test_a_corrupt_or_unwritable_export_cache_is_not_an_error(tmp_path, monkeypatch) -> None:
+    from assistant.perception import DetectorConfig
+
+    monkeypatch.setenv("INSPECT_CACHE_DIR", str(tmp_path))
+    rgb = render(GEARS_IN, 45.0, 60.0).rgb
+    good = Detector(config=DetectorConfig(backend="onnxruntime"))
+    expected = good.detect_raw([rgb])[0]
+    good._onnx.cache_path.write_bytes(b"truncated")  # a half-written or foreign file
+    redone = Detector(config=DetectorConfig(backend="onnxruntime"))
+    assert not redone._onnx.cached and redone._onnx.cache_path.stat().st_size > 1000  # exported and rewritten
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("INSPECT_CACHE_DIR", str(blocked))  # the cache folder cannot be created
+    from_memory = Detector(config=DetectorConfig(backend="onnxruntime"))
+    for det in (redone, from_memory):
+        got = det.detect_raw([rgb])[0]
+        assert np.allclose(got.logits, expected.logits, atol=1e-5)

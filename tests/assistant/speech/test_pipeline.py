@@ -22,6 +22,7 @@ from assistant.speech import (
     VADConfig,
     WhisperSTT,
 )
+from assistant.speech.load import RecognizerLoad
 
 from ._speech_audio import RATE, fuzzy_has, stream
 
@@ -216,6 +217,59 @@ def test_busy_recogniser_skips_partials() -> None:
     assert pipeline.wait_idle(10)
     assert not of_type(events, TranscriptPartial)  # a stale partial of an ended utterance is never sent
     pipeline.close()
+
+
+class InstantSTT:
+    """A recogniser that answers at once and records which kinds of decode it ran."""
+
+    def __init__(self) -> None:
+        self.calls: list[bool] = []
+
+    def transcribe(
+        self, audio: np.ndarray, *, partial: bool = False, vocabulary: Sequence[str] | None = None
+    ) -> Transcript:
+        self.calls.append(partial)
+        return Transcript("ok", audio.size / RATE, 1.0, "window", -0.1, 0.0)
+
+
+def test_partials_yield_to_other_sessions_decodes_in_the_shared_pool() -> None:
+    audio, truths = stream(["q_where_small_gear"], gap_s=0.8)
+    config = PipelineConfig(partial_interval_ms=100, speculative_final=False)
+    runs: dict[str, list[bool]] = {}
+    for case in ("idle pool", "busy pool"):
+        load = RecognizerLoad(workers=2, partial_max_running=0)
+        stt = InstantSTT()
+        events: list = []
+        pipeline = SpeechPipeline(config, stt, events.append, load=load)
+        if case == "busy pool":
+            with load.decoding():  # another session's final is being decoded meanwhile
+                assert not load.admits_partial and load.running == 1
+                feed_stream(pipeline, audio)
+                assert pipeline.wait_idle(10)
+        else:
+            feed_stream(pipeline, audio)
+            assert pipeline.wait_idle(10)
+        assert load.running == 0  # every decode was counted in and out
+        assert [f.utterance_id for f in of_type(events, TranscriptFinal)] == [1]  # finals never wait
+        runs[case] = stt.calls
+        pipeline.close()
+    assert runs["idle pool"].count(True) >= 3  # a partial every 100 ms of speech on an idle pool
+    assert runs["busy pool"] == [False]  # only the final ran; every partial was skipped
+    assert truths
+
+
+def test_recognizer_load_counts_decodes_and_admits_partials_below_its_limit() -> None:
+    load = RecognizerLoad(workers=2, partial_max_running=1)
+    assert load.admits_partial and not load.saturated
+    with load.decoding():
+        assert load.admits_partial and load.running == 1
+        with load.decoding():
+            assert not load.admits_partial and load.saturated
+    assert load.running == 0
+    with pytest.raises(ValueError):
+        RecognizerLoad(workers=0)
+    with pytest.raises(ValueError):
+        RecognizerLoad(workers=1, partial_max_running=-1)
 
 
 def test_bad_input_is_a_typed_error(whisper_stt: WhisperSTT) -> None:

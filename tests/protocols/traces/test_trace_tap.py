@@ -49,3 +49,32 @@ def test_a_failing_tap_is_counted_and_the_trace_is_complete(tmp_path: Path) -> N
             writer.write(P.Topic.REASONING_CLAIMS, EXAMPLES[P.ClaimStateEvent], log_time_ns=i + 1)
     assert writer.stats.tap_failures == 3 and writer.stats.written == 3
     assert len(list(read_trace(writer.path))) == 3
+
+
+def _tapped_within(writer: TraceWriter, n: int, timeout_s: float = 10.0) -> list[TappedRecord]:
+    seen: list[TappedRecord] = []
+    got = threading.Event()
+
+    def tap(record: TappedRecord) -> None:
+        seen.append(record)
+        if len(seen) >= n:
+            got.set()
+
+    writer.add_tap(tap)
+    for i in range(n):
+        writer.write(P.Topic.REASONING_CLAIMS, EXAMPLES[P.ClaimStateEvent], log_time_ns=i + 1)
+    assert got.wait(timeout_s), f"only {len(seen)} of {n} records reached the tap without a flush"
+    return seen
+
+
+def test_queued_records_reach_the_tap_on_the_periodic_wake_without_a_flush(tmp_path: Path) -> None:
+    config = TraceConfig(directory=tmp_path, flush_interval_s=60.0, wake_interval_s=0.05, wake_items=1000)
+    with TraceWriter(config, "s3") as writer:
+        assert len(_tapped_within(writer, 2)) == 2  # fewer than wake_items: the 50 ms wake takes them
+
+
+def test_a_full_wake_batch_wakes_the_writer_before_its_interval(tmp_path: Path) -> None:
+    # 60 s intervals: only reaching wake_items can wake the writer within the 20 s allowed.
+    config = TraceConfig(directory=tmp_path, flush_interval_s=60.0, wake_interval_s=60.0, wake_items=3)
+    with TraceWriter(config, "s4") as writer:
+        assert len(_tapped_within(writer, 3, timeout_s=20.0)) == 3

@@ -1,0 +1,134 @@
+"""ONNX Runtime execution of the fused detector network.
+
+Why: on the 2-core CPUs this service targets, ONNX Runtime (already installed for faster-whisper's
+voice-activity model) runs the YOLO26n student about five times faster than the frozen TorchScript
+trace at the same input (``inspect-assist bench`` -> detector cost by batch size), with outputs equal
+to float precision. That is the difference between one session and eight sessions on two cores.
+
+Choices:
+
+* The network is exported from the checkpoint the :class:`~assistant.perception.Detector` loaded
+  (fused, one-to-many branch), with the TorchScript-based exporter of ``torch.onnx`` (opset 17) and
+  dynamic batch, height and width, so every weights file and letterbox shape works, not only the
+  shipped student.
+* The export (~2 s) is cached on disk under a key made of the checkpoint's SHA-256, the torch
+  version and this module's export format; a restart loads the cached graph in milliseconds. The
+  cache folder is ``$INSPECT_CACHE_DIR/detector`` (default ``~/.cache/inspect-assist/detector``).
+  A cache that cannot be written or holds a file ONNX Runtime rejects is not an error: the graph is
+  exported again and used from memory.
+* Worker threads do not spin-wait between runs (``allow_spinning`` off by default): the detector
+  shares the cores with speech recognition, and a spinning pool takes CPU that Whisper needs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["OnnxNetwork", "detector_cache_dir"]
+
+_FORMAT = "yolo-one2many-scores-v1"  # what the exported graph returns; part of the cache key
+_OPSET = 17
+
+
+def detector_cache_dir() -> Path:
+    """Where exported detector graphs are kept (``$INSPECT_CACHE_DIR/detector``)."""
+    root = os.environ.get("INSPECT_CACHE_DIR")
+    base = Path(root) if root else Path.home() / ".cache" / "inspect-assist"
+    return base / "detector"
+
+
+def _cache_key(weights: Path, torch_version: str) -> str:
+    h = hashlib.sha256()
+    with weights.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    h.update(f"|{torch_version}|{_FORMAT}|{_OPSET}".encode())
+    return h.hexdigest()[:32]
+
+
+def _export(model: Any, sample_hw: tuple[int, int]) -> bytes:
+    """ONNX bytes of ``model`` returning (decoded boxes+scores, one-to-many class logits)."""
+    import torch
+
+    class _Scores(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.m = model
+
+        def forward(self, inp):
+            y, raw = self.m(inp)
+            return y, raw.get("one2many", raw)["scores"]
+
+    buf = io.BytesIO()
+    x = torch.zeros(1, 3, *sample_hw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(
+            _Scores().eval(),
+            (x,),
+            buf,
+            input_names=["images"],
+            output_names=["decoded", "scores"],
+            dynamic_axes={"images": {0: "batch", 2: "height", 3: "width"}},
+            opset_version=_OPSET,
+            dynamo=False,
+        )
+    return buf.getvalue()
+
+
+class OnnxNetwork:
+    """The detector network as an ONNX Runtime session: ``(B,3,H,W) float32 -> (decoded, scores)``."""
+
+    def __init__(
+        self,
+        model: Any,
+        weights: Path,
+        sample_hw: tuple[int, int],
+        threads: int | None = None,
+        spin: bool = False,
+    ) -> None:
+        import onnxruntime as ort
+        import torch
+
+        options = ort.SessionOptions()
+        options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        options.intra_op_num_threads = int(threads or 0)  # 0: ONNX Runtime's default (physical cores)
+        options.inter_op_num_threads = 1
+        options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
+        options.log_severity_level = 3  # errors only: no per-node warnings on the service log
+
+        path = detector_cache_dir() / f"{_cache_key(weights, torch.__version__)}.onnx"
+        self.cached = False  # True when the graph came from the disk cache
+        self.session = None
+        if path.is_file():
+            try:
+                self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+                self.cached = True
+            except Exception:  # truncated or foreign file: export again below
+                self.session = None
+        if self.session is None:
+            graph = _export(model, sample_hw)
+            self.session = ort.InferenceSession(graph, options, providers=["CPUExecutionProvider"])
+            self._store(path, graph)
+        self.cache_path = path
+
+    @staticmethod
+    def _store(path: Path, graph: bytes) -> None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_bytes(graph)
+            tmp.replace(path)  # atomic: a concurrent reader sees the old file or the whole new one
+        except OSError:
+            pass  # read-only or full disk: the session runs from memory
+
+    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        decoded, scores = self.session.run(None, {"images": np.ascontiguousarray(x, dtype=np.float32)})
+        return decoded, scores
