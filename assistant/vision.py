@@ -7,8 +7,8 @@ sessions.
 Batching across sessions (flat combining): :meth:`FrameAnalyzer.analyze` may be called from several
 vision threads at once, one per session with a frame waiting. Each call decodes its JPEG in its own
 thread (OpenCV releases the GIL), queues the image and then takes the detector lock; whoever holds it
-runs *every* queued image - up to ``max_batch``, rounded down to a power of two so the network sees
-few input shapes - in one batched detector call and hands each caller its detections. Only the
+runs *every* queued image - up to ``max_batch``; for the traced torch backend rounded down to a
+power of two so the network sees few input shapes - in one batched detector call and hands each caller its detections. Only the
 detector call is serialised: each caller then runs its own session's tracking and role scoring in
 its own thread, so the next batch can start meanwhile. The detector is used by one thread at a time
 (also by :meth:`analyze_once`, the robot's verify path), and a frame never waits behind more than
@@ -59,10 +59,11 @@ def decode_jpeg(jpeg: bytes) -> np.ndarray:
     return bgr[:, :, ::-1].copy()
 
 
-def batch_size_for(waiting: int, max_batch: int) -> int:
-    """How many waiting requests one detector call takes: the largest power of two <= both."""
+def batch_size_for(waiting: int, max_batch: int, powers_of_two: bool = True) -> int:
+    """How many waiting requests one detector call takes: all of them up to ``max_batch``; with
+    ``powers_of_two`` (a network traced per input shape) the largest power of two <= both."""
     n = max(1, min(waiting, max_batch))
-    return 1 << (n.bit_length() - 1)
+    return 1 << (n.bit_length() - 1) if powers_of_two else n
 
 
 @dataclass
@@ -91,6 +92,9 @@ class FrameAnalyzer:
         self._queue_lock = threading.Lock()
         self._waiting: list[FrameRequest] = []
         self.batches: dict[int, int] = {}  # batch size -> detector calls of that size (diagnostics)
+        # A traced torch network is specialised per input shape: keep to few batch sizes. ONNX Runtime
+        # runs any batch size at the same cost per image, so it takes every waiting frame.
+        self._pow2 = detector.config.backend == "torch" and detector.config.jit
 
     @property
     def waiting(self) -> int:
@@ -167,7 +171,7 @@ class FrameAnalyzer:
                 if request.detections.done():
                     break
                 with self._queue_lock:
-                    n = batch_size_for(len(self._waiting), self.max_batch)
+                    n = batch_size_for(len(self._waiting), self.max_batch, self._pow2)
                     batch, self._waiting = self._waiting[:n], self._waiting[n:]
                 self._run_batch(batch)
         detections = request.detections.result()

@@ -52,7 +52,10 @@ def perception(
     warmup: int = typer.Option(5, "--warmup", min=0),
     imgsz: int = typer.Option(320, "--imgsz", min=32),
     weights: Path | None = typer.Option(None, "--weights", help="Default: the shipped student."),
-    threads: int = typer.Option(2, "--threads", min=1, help="torch intra-op threads."),
+    threads: int = typer.Option(2, "--threads", min=1, help="Detector intra-op threads."),
+    backend: str = typer.Option(
+        "onnxruntime", "--backend", help="Detector backend: onnxruntime (the service's) or torch."
+    ),
     task: str = typer.Option("gearbox", "--task"),
     json_out: Path | None = typer.Option(None, "--json", help="Also write the figures here."),
 ) -> None:
@@ -68,6 +71,8 @@ def perception(
     from clients.sim import AssemblyState, CameraSpec, Renderer, default_world_path, load_world
     from kb import load_kb, shipped_task
 
+    if backend not in ("onnxruntime", "torch"):
+        fail(f"--backend must be onnxruntime or torch, got {backend!r}", EXIT_USAGE)
     kb = load_kb(shipped_task(task))
     world = load_world(default_world_path())
     total = frames + warmup
@@ -84,7 +89,9 @@ def perception(
         geometry = KnownPoseProvider(ObjectFrame(origin=(0.0, 0.0, 0.03)))
         pipe = PerceptionPipeline(
             kb,
-            PerceptionConfig(weights=weights, detector=DetectorConfig(imgsz=imgsz, threads=threads)),
+            PerceptionConfig(
+                weights=weights, detector=DetectorConfig(imgsz=imgsz, threads=threads, backend=backend)
+            ),
             geometry=geometry,
         )
     except PerceptionError as exc:
@@ -106,13 +113,14 @@ def perception(
         "frames": len(times),
         "imgsz": imgsz,
         "threads": threads,
+        "backend": backend,
         "evidence_ms_p50": round(_percentile(times, 50), 2),
         "evidence_ms_p95": round(_percentile(times, 95), 2),
         "detector_ms_p50": round(_percentile(det_times, 50), 2),
         "detector_ms_p95": round(_percentile(det_times, 95), 2),
     }
     typer.echo(
-        f"perception evidence per frame at {imgsz} px ({len(times)} frames, {threads} threads): "
+        f"perception evidence per frame at {imgsz} px ({len(times)} frames, {backend}, {threads} threads): "
         f"p50 {figures['evidence_ms_p50']:.1f} ms, p95 {figures['evidence_ms_p95']:.1f} ms "
         f"(detector alone p50 {figures['detector_ms_p50']:.1f} ms, p95 {figures['detector_ms_p95']:.1f} ms)"
     )

@@ -74,6 +74,15 @@ def _analyze_together(
 def test_batch_sizes_are_powers_of_two_within_the_limit() -> None:
     assert [batch_size_for(n, 8) for n in (0, 1, 2, 3, 4, 5, 7, 8, 9, 20)] == [1, 1, 2, 2, 4, 4, 4, 8, 8, 8]
     assert batch_size_for(8, 6) == 4 and batch_size_for(3, 1) == 1
+    assert [batch_size_for(n, 8, powers_of_two=False) for n in (0, 1, 3, 5, 7, 8, 20)] == [
+        1,
+        1,
+        3,
+        5,
+        7,
+        8,
+        8,
+    ]
 
 
 def test_waiting_frames_of_four_sessions_run_in_one_detector_call(analyzer: FrameAnalyzer, frames) -> None:
@@ -88,6 +97,19 @@ def test_waiting_frames_of_four_sessions_run_in_one_detector_call(analyzer: Fram
         for a, b in zip(ev.detections, alone, strict=True):
             assert a.box == pytest.approx(b.box, abs=1e-2)
     for s in ("s0", "s1", "s2", "s3"):
+        analyzer.forget(s)
+
+
+def test_onnxruntime_takes_every_waiting_frame_not_only_a_power_of_two(
+    analyzer: FrameAnalyzer, frames
+) -> None:
+    assert analyzer.detector.config.backend == "onnxruntime"
+    before = dict(analyzer.batches)
+    requests = [(f"t{i}", jpeg, pose) for i, (jpeg, pose) in enumerate(frames[:3])]
+    results = _analyze_together(analyzer, requests)
+    assert analyzer.batches.get(3, 0) == before.get(3, 0) + 1  # one call of three, not two and one
+    assert all(isinstance(ev, Evidence) for ev in results)
+    for s, _, _ in requests:
         analyzer.forget(s)
 
 

@@ -73,3 +73,13 @@ def test_bench_perception_prints_percentiles(tmp_path: Path) -> None:
     assert out.exit_code == 0, out.output
     figures = json.loads((tmp_path / "b.json").read_text())
     assert figures["frames"] == 4 and figures["evidence_ms_p95"] >= figures["evidence_ms_p50"] > 0
+    assert figures["backend"] == "onnxruntime"
+
+
+def test_bench_perception_runs_the_torch_backend_and_refuses_an_unknown_one(tmp_path: Path) -> None:
+    args = ["bench", "perception", "--frames", "2", "--warmup", "0", "--json", str(tmp_path / "t.json")]
+    out = runner.invoke(app, [*args, "--backend", "torch"])
+    assert out.exit_code == 0, out.output
+    assert json.loads((tmp_path / "t.json").read_text())["backend"] == "torch"
+    bad = runner.invoke(app, [*args, "--backend", "tensorrt"])
+    assert bad.exit_code == 2 and "--backend must be onnxruntime or torch" in bad.output
