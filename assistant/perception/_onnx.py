@@ -1,9 +1,11 @@
 """ONNX Runtime execution of the fused detector network.
 
 Why: on the 2-core CPUs this service targets, ONNX Runtime (already installed for faster-whisper's
-voice-activity model) runs the YOLO26n student about five times faster than the frozen TorchScript
-trace at the same input (``inspect-assist bench`` -> detector cost by batch size), with outputs equal
-to float precision. That is the difference between one session and eight sessions on two cores.
+voice-activity model) runs the YOLO26n student faster than torch at the same input, with outputs
+equal to float precision. ``inspect-assist bench perception`` (320 px, detector alone, p50): ONNX
+Runtime 12.8 ms with two threads and 17.1 ms with one; torch (frozen trace) 43.7 ms with two threads
+and 21.1 ms with one - torch's two-thread pool under ``OMP_WAIT_POLICY=PASSIVE`` costs more than it
+parallelises. The service runs it with one thread (``VisionSettings.threads``).
 
 Choices:
 

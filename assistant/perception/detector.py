@@ -12,9 +12,10 @@ Choices (paper is silent):
   Agnostic NMS keeps one box per slot, so a gear that looks like its twin yields *one* detection
   whose class distribution carries the doubt, not two boxes.
 * ``backend="onnxruntime"`` (default) runs the fused network in ONNX Runtime, exported from the
-  loaded checkpoint and cached on disk (see :mod:`assistant.perception._onnx`): about five times
-  less CPU per frame than TorchScript here, same outputs to float precision. ``backend="torch"``
-  keeps the network in torch (eager or traced, below), e.g. to compare against.
+  loaded checkpoint and cached on disk (see :mod:`assistant.perception._onnx`): 17 ms instead of
+  21 ms per 320 px frame on one thread, 13 ms instead of 44 ms on two, same outputs to float
+  precision. ``backend="torch"`` keeps the network in torch (eager or traced, below), e.g. to
+  compare against.
 * With ``backend="torch"`` and ``jit`` the fused network is traced and frozen once per input
   shape (TorchScript) after ``jit_after`` eager calls of that shape; outputs match eager execution
   to float precision and one-off calls never pay for a trace. Frozen only, not ``optimize_for_inference``: with torch

@@ -3,8 +3,8 @@
 The shipped detector runs on rendered 320x240 frames of the simulated session, batch sizes 1, 2, 4,
 8 (the power-of-two sizes :mod:`assistant.vision` forms); each size is warmed (past the TorchScript
 trace for the torch backend) before timing. Reported: milliseconds per image (batch time / batch
-size). The suite measures the service's backend (ONNX Runtime) and the torch backend in one run, so
-their ratio is read on the same machine load.
+size). The suite measures the service's backend (ONNX Runtime) and the torch backend in one run,
+both on one thread as the service runs the detector, so their ratio is read on the same load.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ def measure_batching(
     ]
     if not images:
         raise ValueError(f"{session_folder}: no frames")
-    detector = Detector(None, DetectorConfig(backend=backend))
+    detector = Detector(None, DetectorConfig(backend=backend, threads=1))  # the service's setting
     out: dict[str, Summary] = {}
     for size in sizes:
         batch = [images[i % len(images)] for i in range(size)]

@@ -111,7 +111,7 @@ def write_report(results: dict[str, Any], out: Path) -> list[Path]:
     torch_batch = results.get("detector_batch_ms_per_image_torch") or {}
     lines += ["", "## Detector cost per image by batch size (frames of several sessions in one call)", "",
               "ONNX Runtime is the service's backend; torch (frozen TorchScript trace) is measured in the "
-              "same run for comparison.", "",
+              "same run for comparison, both on one thread as the service runs the detector.", "",
               "| batch | ONNX Runtime p50 ms/image | p95 | torch p50 ms/image | torch / ONNX Runtime |",
               "|---|---|---|---|---|"]  # fmt: skip
     for k, v in batch.items():

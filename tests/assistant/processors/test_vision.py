@@ -92,3 +92,68 @@ def test_an_undecodable_frame_is_an_error_event(tmp_path: Path, analyzer) -> Non
     (error,) = h.events("error")
     assert error.code == "bad_jpeg" and not error.fatal and h.metrics.errors == ["bad_jpeg"]
     assert h.records(Topic.PERCEPTION_EVIDENCE) == []
+
+
+class _CountingAnalyzer:
+    """Wraps the real analyser and records, per frame, what was already consumed when it began."""
+
+    def __init__(self, inner, consumed: list[int]) -> None:
+        self.inner = inner
+        self.consumed = consumed
+        self.seen_at_start: dict[int, list[int]] = {}
+
+    def analyze(self, session, jpeg, t_ns, pose=None, intrinsics=None):
+        self.seen_at_start[t_ns] = list(self.consumed)
+        return self.inner.analyze(session, jpeg, t_ns, pose, intrinsics)
+
+
+def test_the_next_frame_is_analysed_while_the_last_one_is_reasoned_about_in_order(
+    tmp_path: Path, analyzer, rendered
+) -> None:
+    jpeg, _ = rendered["housing"]
+    consumed: list[int] = []
+
+    class SlowConsumer:
+        """Holds frame 1's reasoning until frame 2 has been analysed."""
+
+        def __init__(self) -> None:
+            self.second_analysed = asyncio.Event()
+
+        async def process_evidence(self, evidence: Evidence, arrived_mono: float | None = None) -> None:
+            if evidence.t_ns == 1_000:
+                proc.offer(2_000, jpeg)  # the glasses send the next frame meanwhile
+                await asyncio.wait_for(self.second_analysed.wait(), timeout=30)  # sequential: times out
+            consumed.append(evidence.t_ns)
+            if evidence.t_ns == 2_000:
+                proc.stop()
+
+    counting = _CountingAnalyzer(analyzer, consumed)
+    consumer = SlowConsumer()
+
+    async def scenario() -> Harness:
+        nonlocal proc
+        h = Harness(tmp_path)
+        with ThreadPoolExecutor(1) as ex:
+            proc = VisionProcessor("proc-2", counting, ex, consumer, h.output, h.output, h.metrics)
+            original = counting.analyze
+
+            def analyze(*args, **kwargs):
+                out = original(*args, **kwargs)
+                if args[2] == 2_000:
+                    asyncio.run_coroutine_threadsafe(_set(consumer.second_analysed), loop)
+                return out
+
+            counting.analyze = analyze  # type: ignore[method-assign]
+            loop = asyncio.get_running_loop()
+            proc.offer(1_000, jpeg)
+            await asyncio.wait_for(proc.run(), timeout=120)
+        await h.finish()
+        return h
+
+    async def _set(event: asyncio.Event) -> None:
+        event.set()
+
+    proc: VisionProcessor | None = None
+    asyncio.run(scenario())
+    assert counting.seen_at_start[2_000] == []  # frame 2 began before frame 1's reasoning ended
+    assert consumed == [1_000, 2_000]  # and the evidence was still consumed in frame order
