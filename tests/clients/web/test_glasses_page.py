@@ -22,6 +22,7 @@ import httpx
 import numpy as np
 import pytest
 from selenium import webdriver
+from selenium.common.exceptions import TimeoutException
 from selenium.webdriver.chrome.service import Service as DriverService
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
@@ -175,7 +176,12 @@ def test_page_streams_camera_and_microphone_and_shows_transcript_and_response(
     ActionChains(browser).click_and_hold(talk).perform()
     wait.until(lambda d: _state(d)["audioSent"] >= audio + hold_chunks)
     ActionChains(browser).release(talk).perform()
-    wait.until(lambda d: any("next step" in _words(t) for t in _state(d)["transcripts"][heard:]))
+    try:
+        wait.until(lambda d: any("next step" in _words(t) for t in _state(d)["transcripts"][heard:]))
+    except TimeoutException:
+        state = _state(browser)
+        pytest.fail(f"no 'next step' after push-to-talk: transcripts {state['transcripts'][heard:]!r}, "
+                    f"audio sent {state['audioSent'] - audio} chunks, status {state.get('status')!r}")  # fmt: skip
     browser.find_element(By.ID, "stop").click()
     errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
     assert not errors, errors  # no script errors, no failed asset loads
