@@ -163,6 +163,10 @@ class TraceWriter:
                 "trace_format": str(TRACE_FORMAT_VERSION),
             },
         )
+        try:  # header and metadata on disk now: from its first moment the file is an MCAP prefix
+            self._file.flush()
+        except OSError as exc:
+            raise ProtocolError("trace_io", f"cannot write {self.path}: {exc.strerror or exc}") from None
         self._cond = threading.Condition()
         self._queue: deque[object] = deque()
         self._queued_bytes = 0

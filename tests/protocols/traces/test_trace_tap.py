@@ -78,3 +78,13 @@ def test_a_full_wake_batch_wakes_the_writer_before_its_interval(tmp_path: Path) 
     config = TraceConfig(directory=tmp_path, flush_interval_s=60.0, wake_interval_s=60.0, wake_items=3)
     with TraceWriter(config, "s4") as writer:
         assert len(_tapped_within(writer, 3, timeout_s=20.0)) == 3
+
+
+def test_a_new_trace_is_a_readable_mcap_prefix_at_once(tmp_path: Path) -> None:
+    from protocols.traces import trace_info
+
+    with TraceWriter(TraceConfig(directory=tmp_path, flush_interval_s=60.0), "s5") as writer:
+        with open(writer.path, "rb") as f:
+            assert f.read(8) == b"\x89MCAP0\r\n"  # before any flush of the writer thread
+        assert not trace_info(writer.path).complete  # readable, and honestly not finished
+    assert trace_info(writer.path).complete
