@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["OnnxNetwork", "detector_cache_dir"]
+__all__ = ["OnnxNetwork", "detector_cache_dir", "scores_network"]
 
 _FORMAT = "yolo-one2many-scores-v1"  # what the exported graph returns; part of the cache key
 _OPSET = 17
@@ -55,8 +55,9 @@ def _cache_key(weights: Path, torch_version: str) -> str:
     return h.hexdigest()[:32]
 
 
-def _export(model: Any, sample_hw: tuple[int, int]) -> bytes:
-    """ONNX bytes of ``model`` returning (decoded boxes+scores, one-to-many class logits)."""
+def scores_network(model: Any) -> Any:
+    """``model`` as a module returning (decoded boxes+scores, one-to-many class logits): the two
+    outputs the detector reads, in the form both the ONNX export and the torch trace take."""
     import torch
 
     class _Scores(torch.nn.Module):
@@ -68,12 +69,19 @@ def _export(model: Any, sample_hw: tuple[int, int]) -> bytes:
             y, raw = self.m(inp)
             return y, raw.get("one2many", raw)["scores"]
 
+    return _Scores().eval()
+
+
+def _export(model: Any, sample_hw: tuple[int, int]) -> bytes:
+    """ONNX bytes of :func:`scores_network` of ``model``."""
+    import torch
+
     buf = io.BytesIO()
     x = torch.zeros(1, 3, *sample_hw)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         torch.onnx.export(
-            _Scores().eval(),
+            scores_network(model),
             (x,),
             buf,
             input_names=["images"],

@@ -39,7 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.perception._env import configure_ultralytics_env
 from assistant.perception._errors import PerceptionError
-from assistant.perception._onnx import OnnxNetwork
+from assistant.perception._onnx import OnnxNetwork, scores_network
 from protocols import Detection
 
 __all__ = ["DEFAULT_WEIGHTS", "Detector", "DetectorConfig", "RawDetections"]
@@ -149,20 +149,9 @@ class Detector:
         if fn is None:
             import warnings
 
-            model = self._model
-
-            class _Wrap(torch.nn.Module):
-                def __init__(self) -> None:
-                    super().__init__()
-                    self.m = model
-
-                def forward(self, inp):
-                    y, raw = self.m(inp)
-                    return y, raw.get("one2many", raw)["scores"]
-
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                traced = torch.jit.trace(_Wrap().eval(), x, check_trace=False)
+                traced = torch.jit.trace(scores_network(self._model), x, check_trace=False)
                 fn = torch.jit.freeze(traced)  # not optimize_for_inference: its MKL-DNN layout is slower here
             self._traced[key] = fn
         return fn(x)
