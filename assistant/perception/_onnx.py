@@ -140,5 +140,6 @@ class OnnxNetwork:
             pass  # read-only or full disk: the session runs from memory
 
     def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        decoded, scores = self.session.run(None, {"images": np.ascontiguousarray(x, dtype=np.float32)})
+        """``x``: a contiguous (B,3,H,W) float32 array (``Detector._network_input``)."""
+        decoded, scores = self.session.run(None, {"images": x})
         return decoded, scores

@@ -18,8 +18,8 @@ Choices (paper is silent):
   compare against.
 * With ``backend="torch"`` and ``jit`` the fused network is traced and frozen once per input
   shape (TorchScript) after ``jit_after`` eager calls of that shape; outputs match eager execution
-  to float precision and one-off calls never pay for a trace. Frozen only, not ``optimize_for_inference``: with torch
-  2.14 on CPU its MKL-DNN conversion made a 480x360 frame slightly *slower* than eager (paired
+  to float precision and one-off calls never pay for a trace. Frozen only, not
+  ``optimize_for_inference``: with torch 2.14 on CPU its MKL-DNN conversion made a 480x360 frame slightly *slower* than eager (paired
   ratio 1.02-1.05), while the frozen trace takes 0.83-0.85 of eager time.
 * ``confidence`` is the largest per-class sigmoid (the detector's own score), ``class_probs`` is the
   softmax of the slot's class logits (a normalised distribution over all classes),
@@ -134,11 +134,19 @@ class Detector:
                     "weights_invalid", f"cannot run {path} in ONNX Runtime: {exc}"
                 ) from None
 
-    def _forward(self, x):  # -> (decoded (B, 4+nc, A), logits (B, nc, A))
+    @staticmethod
+    def _network_input(batch: np.ndarray) -> np.ndarray:
+        """(B,H,W,3) uint8 letterboxed images -> contiguous (B,3,H,W) float32 in [0, 1], built once
+        for either backend (ONNX Runtime reads it as it is, torch wraps it without a copy)."""
+        x = np.ascontiguousarray(batch.transpose(0, 3, 1, 2), dtype=np.float32)
+        return np.divide(x, np.float32(255.0), out=x)
+
+    def _forward(self, x_np: np.ndarray):  # -> (decoded (B, 4+nc, A), logits (B, nc, A))
         torch = self._torch
         if self._onnx is not None:
-            decoded, scores = self._onnx(x.numpy())
+            decoded, scores = self._onnx(x_np)
             return torch.from_numpy(decoded), torch.from_numpy(scores)
+        x = torch.from_numpy(x_np)
         key = tuple(x.shape)
         seen = self._calls.get(key, 0)
         self._calls[key] = seen + 1
@@ -207,9 +215,8 @@ class Detector:
         for idxs in groups.values():
             prepared = [self._letterbox(images[i]) for i in idxs]
             batch = np.stack([p[0] for p in prepared])
-            x = torch.from_numpy(batch).permute(0, 3, 1, 2).float().div_(255.0)
             with torch.inference_mode():
-                y, logits_all = self._forward(x)
+                y, logits_all = self._forward(self._network_input(batch))
             logits_all = logits_all.float()  # (B, nc, A) raw class logits
             xywh = y[:, :4]  # (B, 4, A) decoded boxes in letterboxed pixels
             for bi, i in enumerate(idxs):
@@ -279,9 +286,8 @@ class Detector:
         torch = self._torch
         self._check_image(rgb)
         lb, r, (left, top) = self._letterbox(rgb)
-        x = torch.from_numpy(lb[None]).permute(0, 3, 1, 2).float().div_(255.0)
         with torch.inference_mode():
-            _, scores = self._forward(x)
+            _, scores = self._forward(self._network_input(lb[None]))
         pts = self._anchor_points(lb.shape[:2])
         x1, y1, x2, y2 = box
         bx = np.array([x1 * r + left, y1 * r + top, x2 * r + left, y2 * r + top])
