@@ -85,7 +85,9 @@ class PcmResampler extends AudioWorkletProcessor {
         this.emit(this.filtered[k] * (1 - frac) + this.filtered[k + 1] * frac);
         this.pos += this.ratio;
       }
-      const drop = Math.floor(this.pos);
+      // Never drop more than is buffered: when the next output lies beyond the buffer (ratio > 2),
+      // `pos` keeps pointing past its end and the samples still to come are counted against it.
+      const drop = Math.min(Math.floor(this.pos), this.filtered.length);
       if (drop > 0) {
         this.filtered.splice(0, drop);
         this.pos -= drop;

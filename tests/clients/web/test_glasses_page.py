@@ -203,6 +203,11 @@ def test_page_streams_camera_and_microphone_and_shows_transcript_and_response(
         )
         time.sleep(0.2)  # polling a file being written, with a deadline
     assert any(r.topic == Topic.GLASSES_IMAGE for r in records)
-    assert any(r.topic == Topic.GLASSES_AUDIO and r.message.sample_rate == 16000 for r in records)
+    audio_chunks = [r.message for r in records if r.topic == Topic.GLASSES_AUDIO]
+    assert audio_chunks and all(a.sample_rate == 16000 for a in audio_chunks)
+    # Real time: consecutive chunks are as far apart on the capture clock as they are long, so
+    # the page sends 16,000 samples per second of speech (not a stretched, slowed-down copy).
+    spacing_ms = np.median(np.diff([a.t_ns for a in audio_chunks])) / 1e6
+    assert spacing_ms == pytest.approx(len(audio_chunks[0].data) / 2 / 16, abs=0.5)
     assert any(r.text in responses for r in answers)  # the answer the page showed
     assert feedback[0].claim == pending and feedback[0].value == "confirm" and feedback[0].source == "button"
