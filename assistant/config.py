@@ -78,6 +78,11 @@ class VisionSettings(_Section):
     imgsz: int = Field(default=320, ge=64)
     conf: float = Field(default=0.10, ge=0.0, le=1.0)
     backend: Literal["onnxruntime", "torch"] = "onnxruntime"  # see assistant.perception.detector
+    # int8: the weights' quantized sidecar graph (same Detector Protocol scores on held-out seeds,
+    # about a third less CPU a frame; assistant.perception._quantize), ONNX Runtime only. auto: int8
+    # when the backend is onnxruntime and the weights have a sidecar quantized from them, else
+    # float32 (the service log says which and why).
+    precision: Literal["auto", "float32", "int8"] = "auto"
     # Detector intra-op threads (None: the runtime's choice). One: the service shares its cores with
     # speech and other sessions, and one thread per call wastes no CPU on intra-op hand-offs
     # (8-session soak: 4.1-4.4 analysed fps per session with 1, 3.8-4.1 with 2).

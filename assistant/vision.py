@@ -20,25 +20,33 @@ frame) makes the pose *known*; otherwise the evidence carries ``source="none"``.
 
 from __future__ import annotations
 
+import logging
 import threading
 from concurrent.futures import Future
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
 from assistant.config import VisionSettings
 from assistant.perception import (
+    DEFAULT_WEIGHTS,
     Detector,
     DetectorConfig,
     KnownPoseProvider,
     PerceptionConfig,
     PerceptionError,
     PerceptionPipeline,
+    int8_graph_path,
+    int8_graph_problem,
 )
 from kb import TaskKB
 from protocols import CameraGeometry, CameraIntrinsics, Detection, Evidence, Pose, ProtocolError
 
-__all__ = ["FrameAnalyzer", "FrameRequest", "batch_size_for", "decode_jpeg"]
+__all__ = ["FrameAnalyzer", "FrameRequest", "batch_size_for", "decode_jpeg", "resolve_precision"]
+
+log = logging.getLogger(__name__)
 
 
 MIN_FRAME_SIDE = 8  # the detector's smallest input (assistant.perception.Detector)
@@ -57,6 +65,17 @@ def decode_jpeg(jpeg: bytes) -> np.ndarray:
         h, w = bgr.shape[:2]
         raise ProtocolError("bad_jpeg", f"frame is {w}x{h} px; frames need >= {MIN_FRAME_SIDE} px a side")
     return bgr[:, :, ::-1].copy()
+
+
+def resolve_precision(weights: Path | None, backend: str) -> tuple[Literal["float32", "int8"], str]:
+    """``vision.precision = "auto"``: int8 when it can run these weights, else float32, and why."""
+    path = weights or DEFAULT_WEIGHTS
+    if backend != "onnxruntime":
+        return "float32", f"the {backend} backend runs float32 only"
+    problem = int8_graph_problem(path)
+    if problem is not None:
+        return "float32", str(problem)
+    return "int8", f"{int8_graph_path(path).name}, quantized from {path.name}"
 
 
 def batch_size_for(waiting: int, max_batch: int, powers_of_two: bool = True) -> int:
@@ -109,14 +128,22 @@ class FrameAnalyzer:
 
     @classmethod
     def build(cls, kb: TaskKB, settings: VisionSettings) -> FrameAnalyzer:
-        from pathlib import Path
-
-        det_cfg = DetectorConfig(
-            imgsz=settings.imgsz, conf=settings.conf, backend=settings.backend, threads=settings.threads
-        )
-        config = PerceptionConfig(
-            weights=Path(settings.weights) if settings.weights else None, detector=det_cfg
-        )
+        weights = Path(settings.weights) if settings.weights else None
+        precision = settings.precision
+        if precision == "auto":
+            precision, why = resolve_precision(weights, settings.backend)
+            log.info("detector precision %s: %s", precision, why)
+        try:
+            det_cfg = DetectorConfig(
+                imgsz=settings.imgsz,
+                conf=settings.conf,
+                backend=settings.backend,
+                threads=settings.threads,
+                precision=precision,
+            )
+        except ValueError as exc:
+            raise RuntimeError(f"bad vision settings: {exc}") from None
+        config = PerceptionConfig(weights=weights, detector=det_cfg)
         try:
             detector = Detector(config.weights, det_cfg)
         except PerceptionError as exc:

@@ -2,6 +2,7 @@
 assembled into the evidence object z_t (DESIGN.md §6; paper: Egocentric Assistant, PI-TwinSwap)."""
 
 from assistant.perception._errors import PerceptionError
+from assistant.perception._quantize import int8_graph_path, int8_graph_problem, quantize_detector
 from assistant.perception.detector import DEFAULT_WEIGHTS, Detector, DetectorConfig, RawDetections
 from assistant.perception.evidence import PerceptionConfig, PerceptionPipeline, layout_embedding
 from assistant.perception.geometry import (
@@ -41,9 +42,12 @@ __all__ = [
     "box_iou",
     "claim_role_evidence",
     "evaluate_frames",
+    "int8_graph_path",
+    "int8_graph_problem",
     "layout_embedding",
     "object_angles",
     "part_family",
+    "quantize_detector",
     "relation_scores",
     "scene_relations",
 ]

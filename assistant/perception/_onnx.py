@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["OnnxNetwork", "detector_cache_dir", "scores_network"]
+__all__ = ["OnnxNetwork", "detector_cache_dir", "export_graph", "scores_network"]
 
 _FORMAT = "yolo-one2many-scores-v1"  # what the exported graph returns; part of the cache key
 _OPSET = 17
@@ -72,7 +72,7 @@ def scores_network(model: Any) -> Any:
     return _Scores().eval()
 
 
-def _export(model: Any, sample_hw: tuple[int, int]) -> bytes:
+def export_graph(model: Any, sample_hw: tuple[int, int]) -> bytes:
     """ONNX bytes of :func:`scores_network` of ``model``."""
     import torch
 
@@ -103,7 +103,9 @@ class OnnxNetwork:
         sample_hw: tuple[int, int],
         threads: int | None = None,
         spin: bool = False,
+        graph: Path | None = None,
     ) -> None:
+        """``graph``: run this ONNX file (e.g. the int8 sidecar) instead of exporting ``model``."""
         import onnxruntime as ort
         import torch
 
@@ -114,9 +116,13 @@ class OnnxNetwork:
         options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
         options.log_severity_level = 3  # errors only: no per-node warnings on the service log
 
-        path = detector_cache_dir() / f"{_cache_key(weights, torch.__version__)}.onnx"
         self.cached = False  # True when the graph came from the disk cache
         self.session = None
+        if graph is not None:
+            self.session = ort.InferenceSession(str(graph), options, providers=["CPUExecutionProvider"])
+            self.cache_path = Path(graph)
+            return
+        path = detector_cache_dir() / f"{_cache_key(weights, torch.__version__)}.onnx"
         if path.is_file():
             try:
                 self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
@@ -124,7 +130,7 @@ class OnnxNetwork:
             except Exception:  # truncated or foreign file: export again below
                 self.session = None
         if self.session is None:
-            graph = _export(model, sample_hw)
+            graph = export_graph(model, sample_hw)
             self.session = ort.InferenceSession(graph, options, providers=["CPUExecutionProvider"])
             self._store(path, graph)
         self.cache_path = path

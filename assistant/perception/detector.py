@@ -16,6 +16,10 @@ Choices (paper is silent):
   21 ms per 320 px frame on one thread, 13 ms instead of 44 ms on two, same outputs to float
   precision. ``backend="torch"`` keeps the network in torch (eager or traced, below), e.g. to
   compare against.
+* ``precision="int8"`` (ONNX Runtime only) runs the checkpoint's statically quantized sidecar graph
+  (``student.int8.onnx``, made by ``inspect-assist detector quantize``; see
+  :mod:`assistant.perception._quantize`): about a third less CPU per frame, the same Detector
+  Protocol scores on held-out seeds. The service uses it; the library default stays float32.
 * With ``backend="torch"`` and ``jit`` the fused network is traced and frozen once per input
   shape (TorchScript) after ``jit_after`` eager calls of that shape; outputs match eager execution
   to float precision and one-off calls never pay for a trace. Frozen only, not
@@ -35,11 +39,12 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from assistant.perception._env import configure_ultralytics_env
 from assistant.perception._errors import PerceptionError
-from assistant.perception._onnx import OnnxNetwork, scores_network
+from assistant.perception._onnx import OnnxNetwork, export_graph, scores_network
+from assistant.perception._quantize import int8_graph_path, int8_graph_problem
 from protocols import Detection
 
 __all__ = ["DEFAULT_WEIGHTS", "Detector", "DetectorConfig", "RawDetections"]
@@ -57,9 +62,17 @@ class DetectorConfig(BaseModel):
     nms_iou: float = Field(default=0.7, gt=0.0, le=1.0)
     max_det: int = Field(default=50, ge=1, le=1000)
     backend: Literal["onnxruntime", "torch"] = "onnxruntime"
+    # float32: the checkpoint's own network; int8: its quantized sidecar graph (ONNX Runtime only)
+    precision: Literal["float32", "int8"] = "float32"
     threads: int | None = Field(default=None, ge=1)  # intra-op threads; None keeps the runtime's choice
     jit: bool = True  # trace + freeze per input shape: ~15% less CPU time than eager, same outputs
     jit_after: int = Field(default=3, ge=0)  # eager calls of a shape before tracing it (short runs skip it)
+
+    @model_validator(mode="after")
+    def _int8_needs_onnxruntime(self) -> DetectorConfig:
+        if self.precision == "int8" and self.backend != "onnxruntime":
+            raise ValueError("precision 'int8' runs only on the 'onnxruntime' backend")
+        return self
 
 
 @dataclass(frozen=True)
@@ -127,12 +140,21 @@ class Detector:
         self._onnx: OnnxNetwork | None = None
         if self.config.backend == "onnxruntime":
             side = math.ceil(self.config.imgsz / self.stride) * self.stride
+            graph = self._int8_graph(path) if self.config.precision == "int8" else None
             try:
-                self._onnx = OnnxNetwork(self._model, path, (side, side), self.config.threads)
+                self._onnx = OnnxNetwork(self._model, path, (side, side), self.config.threads, graph=graph)
             except Exception as exc:  # an architecture the exporter cannot express: one typed error
                 raise PerceptionError(
-                    "weights_invalid", f"cannot run {path} in ONNX Runtime: {exc}"
+                    "weights_invalid", f"cannot run {graph or path} in ONNX Runtime: {exc}"
                 ) from None
+
+    @staticmethod
+    def _int8_graph(weights: Path) -> Path:
+        """The checkpoint's int8 sidecar, checked to be quantized from these very weights."""
+        problem = int8_graph_problem(weights)
+        if problem is not None:
+            raise problem
+        return int8_graph_path(weights)
 
     @staticmethod
     def _network_input(batch: np.ndarray) -> np.ndarray:
@@ -140,6 +162,15 @@ class Detector:
         for either backend (ONNX Runtime reads it as it is, torch wraps it without a copy)."""
         x = np.ascontiguousarray(batch.transpose(0, 3, 1, 2), dtype=np.float32)
         return np.divide(x, np.float32(255.0), out=x)
+
+    def network_input(self, rgb: np.ndarray) -> np.ndarray:
+        """The (1,3,H,W) float32 network input of one RGB image: letterboxed as for detection."""
+        return self._network_input(self._letterbox(self._check_image(rgb))[0][None])
+
+    def onnx_graph(self) -> bytes:
+        """The float32 network as ONNX bytes (what ``precision="int8"`` is quantized from)."""
+        side = math.ceil(self.config.imgsz / self.stride) * self.stride
+        return export_graph(self._model, (side, side))
 
     def _forward(self, x_np: np.ndarray):  # -> (decoded (B, 4+nc, A), logits (B, nc, A))
         torch = self._torch

@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Literal
 
 import cv2
 import yaml
@@ -156,11 +157,12 @@ def evaluate_weights(
     iou: float = 0.50,
     imgsz: int = 320,
     batch: int = 8,
+    precision: Literal["float32", "int8"] = "float32",
 ) -> DetectorMetrics:
     """Detector Protocol metrics of one checkpoint on one split of an export."""
     export = Path(export)
     names = dataset_names(export)
-    det = Detector(weights, DetectorConfig(imgsz=imgsz, conf=conf))
+    det = Detector(weights, DetectorConfig(imgsz=imgsz, conf=conf, precision=precision))
     files = _images(export / "images" / split)
     if not files:
         raise DatasetError("empty_split", f"no images in {export}/images/{split}")

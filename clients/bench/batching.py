@@ -3,8 +3,9 @@
 The shipped detector runs on rendered 320x240 frames of the simulated session, batch sizes 1, 2, 4,
 8 (the power-of-two sizes :mod:`assistant.vision` forms); each size is warmed (past the TorchScript
 trace for the torch backend) before timing. Reported: milliseconds per image (batch time / batch
-size). The suite measures the service's backend (ONNX Runtime) and the torch backend in one run,
-both on one thread as the service runs the detector, so their ratio is read on the same load.
+size). The suite measures the service's graph (ONNX Runtime, int8), the float32 ONNX Runtime graph
+and the torch backend in one run, all on one thread as the service runs the detector, so their
+ratios are read on the same load.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ def measure_batching(
     sizes: Sequence[int] = (1, 2, 4, 8),
     runs: int = 10,
     backend: Literal["onnxruntime", "torch"] = "onnxruntime",
+    precision: Literal["float32", "int8"] = "int8",
 ) -> dict[str, Summary]:
     from assistant.perception import Detector, DetectorConfig
     from assistant.vision import decode_jpeg
@@ -34,7 +36,8 @@ def measure_batching(
     ]
     if not images:
         raise ValueError(f"{session_folder}: no frames")
-    detector = Detector(None, DetectorConfig(backend=backend, threads=1))  # the service's setting
+    config = DetectorConfig(backend=backend, threads=1, precision=precision)  # the service's thread count
+    detector = Detector(None, config)
     out: dict[str, Summary] = {}
     for size in sizes:
         batch = [images[i % len(images)] for i in range(size)]

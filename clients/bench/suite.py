@@ -165,8 +165,11 @@ def run_suite(config: SuiteConfig, log: Callable[[str], None] = print) -> dict[s
         results["concurrent_sessions"] = conc
     log("detector cost by batch size ...")
     results["detector_batch_ms_per_image"] = measure_batching(folder, runs=3 if config.quick else 20)
+    results["detector_batch_ms_per_image_float32"] = measure_batching(
+        folder, runs=3 if config.quick else 20, precision="float32"
+    )
     results["detector_batch_ms_per_image_torch"] = measure_batching(
-        folder, runs=3 if config.quick else 20, backend="torch"
+        folder, runs=3 if config.quick else 20, backend="torch", precision="float32"
     )
     log("deficit -> decision / result ...")
     results["deficits"] = measure_deficit_latency(2 if config.quick else 12, seed=config.seed)

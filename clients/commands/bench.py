@@ -56,6 +56,9 @@ def perception(
     backend: str = typer.Option(
         "onnxruntime", "--backend", help="Detector backend: onnxruntime (the service's) or torch."
     ),
+    precision: str = typer.Option(
+        "float32", "--precision", help="float32, or int8 (the weights' quantized graph, the service's)."
+    ),
     task: str = typer.Option("gearbox", "--task"),
     json_out: Path | None = typer.Option(None, "--json", help="Also write the figures here."),
 ) -> None:
@@ -73,6 +76,10 @@ def perception(
 
     if backend not in ("onnxruntime", "torch"):
         fail(f"--backend must be onnxruntime or torch, got {backend!r}", EXIT_USAGE)
+    if precision not in ("float32", "int8") or (precision == "int8" and backend != "onnxruntime"):
+        fail(
+            f"--precision must be float32, or int8 with --backend onnxruntime; got {precision!r}", EXIT_USAGE
+        )
     kb = load_kb(shipped_task(task))
     world = load_world(default_world_path())
     total = frames + warmup
@@ -90,7 +97,8 @@ def perception(
         pipe = PerceptionPipeline(
             kb,
             PerceptionConfig(
-                weights=weights, detector=DetectorConfig(imgsz=imgsz, threads=threads, backend=backend)
+                weights=weights,
+                detector=DetectorConfig(imgsz=imgsz, threads=threads, backend=backend, precision=precision),
             ),
             geometry=geometry,
         )
@@ -114,13 +122,14 @@ def perception(
         "imgsz": imgsz,
         "threads": threads,
         "backend": backend,
+        "precision": precision,
         "evidence_ms_p50": round(_percentile(times, 50), 2),
         "evidence_ms_p95": round(_percentile(times, 95), 2),
         "detector_ms_p50": round(_percentile(det_times, 50), 2),
         "detector_ms_p95": round(_percentile(det_times, 95), 2),
     }
     typer.echo(
-        f"perception evidence per frame at {imgsz} px ({len(times)} frames, {backend}, {threads} threads): "
+        f"perception evidence per frame at {imgsz} px ({len(times)} frames, {backend} {precision}, {threads} threads): "
         f"p50 {figures['evidence_ms_p50']:.1f} ms, p95 {figures['evidence_ms_p95']:.1f} ms "
         f"(detector alone p50 {figures['detector_ms_p50']:.1f} ms, p95 {figures['detector_ms_p95']:.1f} ms)"
     )

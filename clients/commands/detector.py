@@ -236,6 +236,9 @@ def score_cmd(
     seed: int = typer.Option(101, "--seed", help="Export seed (the shipped student was trained on seed 0)."),
     task: str = _TASK,
     imgsz: int = typer.Option(320, "--imgsz", min=32),
+    precision: str = typer.Option(
+        "float32", "--precision", help="float32, or int8 (the weights' sidecar graph)."
+    ),
 ) -> None:
     """Score one trained detector on the test split of each test domain (the domain gap, no training)."""
     from assistant.perception import DEFAULT_WEIGHTS, PerceptionError
@@ -243,6 +246,8 @@ def score_cmd(
     from assistant.twinswap.experiment import evaluate_weights
 
     names = _domains(domains)
+    if precision not in ("float32", "int8"):
+        fail(f"bad --precision {precision!r}: float32 or int8", EXIT_USAGE)
     weights = weights or DEFAULT_WEIGHTS
     if not weights.is_file():
         fail(f"weights not found: {weights}")
@@ -250,7 +255,7 @@ def score_cmd(
     exports = _domain_exports(out, data, data_shifted, names, _dataset_config(n, seed, split))
     rows: dict[str, dict] = {}
     lines = [
-        f"Detector Protocol of {weights.name} at confidence 0.10, IoU 0.50 (test splits)",
+        f"Detector Protocol of {weights.name} ({precision}) at confidence 0.10, IoU 0.50 (test splits)",
         "",
         "| Test domain | Images | Boxes | Box R | Correct R | Matched Acc | HP Err | Correct F1 |",
         "|---|---|---|---|---|---|---|---|",
@@ -258,7 +263,7 @@ def score_cmd(
     try:
         confusable = _confusable(task)
         for domain, export in exports.items():
-            m = evaluate_weights(weights, export, confusable, imgsz=imgsz)
+            m = evaluate_weights(weights, export, confusable, imgsz=imgsz, precision=precision)
             images = len(list((export / "images" / "test").glob("*.jpg")))
             rows[domain] = {"export": str(export), "images": images, **{k: round(v, 4) for k, v in m.row().items()},
                             "counts": m.counts}  # fmt: skip
@@ -268,10 +273,68 @@ def score_cmd(
             )
     except (PerceptionError, DatasetError, ValueError, KeyError) as exc:
         fail(str(exc))
-    (out / "score.json").write_text(json.dumps({"weights": str(weights), "domains": rows}, indent=2) + "\n")
+    (out / "score.json").write_text(
+        json.dumps({"weights": str(weights), "precision": precision, "domains": rows}, indent=2) + "\n"
+    )
     table = "\n".join(lines) + "\n"
     (out / "score.md").write_text(table)
     typer.echo(table)
+
+
+@app.command("quantize")
+def quantize_cmd(
+    weights: Path | None = typer.Option(None, "--weights", help="Default: the shipped student."),
+    data: Path | None = typer.Option(
+        None,
+        "--data",
+        help="An export whose --split images calibrate; default: render one into a temp folder.",
+    ),
+    split: str = typer.Option("train", "--split", help="The export's split to calibrate on."),
+    images: int = typer.Option(64, "--images", min=4, help="Calibration images (the first N of the split)."),
+    seed: int = typer.Option(0, "--seed", help="Export seed when --data is not given (the training seed)."),
+    out: Path | None = typer.Option(None, "--out", help="Default: the weights' sidecar, W.int8.onnx."),
+    imgsz: int = typer.Option(320, "--imgsz", min=32),
+) -> None:
+    """Write the int8 graph of a checkpoint (static QDQ quantization calibrated on rendered images)."""
+    import tempfile
+
+    import cv2
+
+    from assistant.perception import (
+        DEFAULT_WEIGHTS,
+        Detector,
+        DetectorConfig,
+        PerceptionError,
+        int8_graph_path,
+        quantize_detector,
+    )
+
+    weights = weights or DEFAULT_WEIGHTS
+    if not weights.is_file():
+        fail(f"weights not found: {weights}")
+    target = out or int8_graph_path(weights)
+    with tempfile.TemporaryDirectory() as tmp:
+        rendered = data is None
+        if data is None:
+            data = Path(tmp) / "calibration"
+            _export(data, _dataset_config(images, seed, "1,0,0"))
+        files = sorted((data / "images" / split).glob("*.jpg"))[:images]
+        if len(files) < 4:
+            fail(f"{data}/images/{split} holds {len(files)} images; at least 4 are needed to calibrate")
+        frames = []
+        for f in files:
+            bgr = cv2.imread(str(f), cv2.IMREAD_COLOR)
+            if bgr is None:
+                fail(f"cannot read calibration image {f}")
+            frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+        try:
+            detector = Detector(weights, DetectorConfig(imgsz=imgsz))
+            quantize_detector(detector, frames, target)
+        except (PerceptionError, OSError, ValueError) as exc:
+            fail(str(exc))
+        source = f"a rendered export, seed {seed}" if rendered else str(data)
+    size = target.stat().st_size / 2**20
+    typer.echo(f"wrote {target} ({size:.1f} MiB; calibrated on {len(frames)} {split} images of {source})")
 
 
 @app.command("train")

@@ -83,3 +83,18 @@ def test_bench_perception_runs_the_torch_backend_and_refuses_an_unknown_one(tmp_
     assert json.loads((tmp_path / "t.json").read_text())["backend"] == "torch"
     bad = runner.invoke(app, [*args, "--backend", "tensorrt"])
     assert bad.exit_code == 2 and "--backend must be onnxruntime or torch" in bad.output
+    int8 = runner.invoke(app, [*args, "--precision", "int8"])
+    assert int8.exit_code == 0, int8.output
+    assert json.loads((tmp_path / "t.json").read_text())["precision"] == "int8"
+    mixed = runner.invoke(app, [*args, "--precision", "int8", "--backend", "torch"])
+    assert mixed.exit_code == 2 and "int8 with --backend onnxruntime" in mixed.output
+
+
+def test_quantize_refuses_too_few_calibration_images(tmp_path: Path) -> None:
+    images = tmp_path / "export" / "images" / "train"
+    images.mkdir(parents=True)
+    out = runner.invoke(
+        app, ["detector", "quantize", "--data", str(tmp_path / "export"), "--out", str(tmp_path / "q.onnx")]
+    )
+    assert out.exit_code == 1 and "at least 4 are needed" in out.output
+    assert not (tmp_path / "q.onnx").exists()

@@ -1,0 +1,149 @@
+"""An 8-bit detector graph: static QDQ quantization of the exported network, calibrated on images.
+
+Why: the live service runs one detector pass per analysed frame for every session on two shared
+cores. The int8 graph costs about a third less CPU per frame than the float32 one, and on the
+simulated cell's held-out seeds it scores the same Detector Protocol metrics (``inspect-assist
+detector score`` with ``--precision``; figures in ``assistant/perception/weights/README.md``).
+
+Choices:
+
+* Static quantization in the QDQ format with ONNX Runtime's tools: weights int8 per output channel,
+  activations uint8 with MinMax ranges from calibration images run through the detector's own
+  letterbox (:meth:`Detector._network_input`), so the ranges are those the service will see.
+* The graph is a *sidecar* of the checkpoint (``student.pt`` -> ``student.int8.onnx``) and records
+  the SHA-256 of the checkpoint it came from in its metadata. A detector asked for int8 refuses a
+  sidecar quantized from other weights, or a missing one, with a typed error that names the command
+  to make it (``inspect-assist detector quantize``): a stale graph must never run silently behind new
+  weights.
+* Calibration images are an argument, not something this module finds: the task's own images
+  (for the shipped student, the simulated cell's training export, seed 0) belong to the caller.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from assistant.perception._errors import PerceptionError
+
+if TYPE_CHECKING:
+    from assistant.perception.detector import Detector
+
+__all__ = [
+    "graph_weights_sha256",
+    "int8_graph_path",
+    "int8_graph_problem",
+    "quantize_detector",
+    "weights_sha256",
+]
+
+WEIGHTS_SHA_KEY = "inspect.weights_sha256"
+CALIBRATION_KEY = "inspect.calibration_images"
+MIN_CALIBRATION = 4
+
+
+def int8_graph_path(weights: Path) -> Path:
+    """The int8 sidecar of a checkpoint: ``student.pt`` -> ``student.int8.onnx``, same folder."""
+    return Path(weights).with_suffix(".int8.onnx")
+
+
+def weights_sha256(weights: Path) -> str:
+    h = hashlib.sha256()
+    with Path(weights).open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def graph_weights_sha256(graph: Path) -> str | None:
+    """The checkpoint SHA-256 recorded in a quantized graph, or None when it records none."""
+    import onnx
+
+    try:
+        model = onnx.load(str(graph), load_external_data=False)
+    except Exception as exc:
+        raise PerceptionError("weights_invalid", f"cannot read the int8 graph {graph}: {exc}") from None
+    return next((p.value for p in model.metadata_props if p.key == WEIGHTS_SHA_KEY), None)
+
+
+def int8_graph_problem(weights: Path) -> PerceptionError | None:
+    """Why the int8 sidecar of ``weights`` cannot run them (a typed error to raise or report), or
+    None when it exists and was quantized from these very weights."""
+    weights = Path(weights)
+    graph = int8_graph_path(weights)
+    hint = f"make it with: inspect-assist detector quantize --weights {weights}"
+    if not graph.is_file():
+        return PerceptionError("int8_graph_missing", f"no int8 graph {graph.name} next to {weights}; {hint}")
+    try:
+        recorded = graph_weights_sha256(graph)
+    except PerceptionError as exc:
+        return exc
+    if recorded != weights_sha256(weights):
+        return PerceptionError(
+            "int8_graph_stale", f"{graph} was not quantized from {weights.name} (SHA-256 differs); {hint}"
+        )
+    return None
+
+
+def quantize_detector(detector: Detector, calibration: Sequence[np.ndarray], out: Path) -> Path:
+    """Write the int8 graph of ``detector``'s checkpoint to ``out``, calibrated on RGB images.
+
+    ``detector`` must run on ONNX Runtime in float32 (its exported graph is what is quantized).
+    """
+    import onnx
+    from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    if detector.config.backend != "onnxruntime" or detector.config.precision != "float32":
+        raise ValueError("quantize a float32 ONNX Runtime detector (DetectorConfig defaults)")
+    if len(calibration) < MIN_CALIBRATION:
+        raise PerceptionError(
+            "calibration_too_small",
+            f"{len(calibration)} calibration images; at least {MIN_CALIBRATION} needed",
+        )
+    inputs = [detector.network_input(im) for im in calibration]
+
+    class _Images(CalibrationDataReader):
+        def __init__(self) -> None:
+            self._it = iter(inputs)
+
+        def get_next(self) -> dict[str, np.ndarray] | None:
+            x = next(self._it, None)
+            return None if x is None else {"images": x}
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        source = Path(tmp) / "float32.onnx"
+        source.write_bytes(detector.onnx_graph())
+        prepared = Path(tmp) / "prepared.onnx"
+        quant_pre_process(str(source), str(prepared), skip_symbolic_shape=True)
+        quantized = Path(tmp) / "int8.onnx"
+        quantize_static(
+            str(prepared),
+            str(quantized),
+            _Images(),
+            quant_format=QuantFormat.QDQ,
+            per_channel=True,
+            activation_type=QuantType.QUInt8,
+            weight_type=QuantType.QInt8,
+        )
+        model = onnx.load(str(quantized))
+    for key, value in (
+        (WEIGHTS_SHA_KEY, weights_sha256(detector.weights)),
+        (CALIBRATION_KEY, str(len(inputs))),
+    ):
+        prop = model.metadata_props.add()
+        prop.key, prop.value = key, value
+    tmp_out = out.with_suffix(f".{os.getpid()}.tmp")
+    onnx.save(model, str(tmp_out))
+    tmp_out.replace(out)
+    return out
