@@ -27,14 +27,11 @@ import tempfile
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
 from assistant.perception._errors import PerceptionError
-
-if TYPE_CHECKING:
-    from assistant.perception.detector import Detector
 
 __all__ = [
     "graph_weights_sha256",
@@ -47,6 +44,17 @@ __all__ = [
 WEIGHTS_SHA_KEY = "inspect.weights_sha256"
 CALIBRATION_KEY = "inspect.calibration_images"
 MIN_CALIBRATION = 4
+
+
+class QuantizableDetector(Protocol):
+    """What quantization needs of a :class:`~assistant.perception.Detector` (no import cycle)."""
+
+    config: Any
+    weights: Path
+
+    def network_input(self, rgb: np.ndarray) -> np.ndarray: ...
+
+    def onnx_graph(self) -> bytes: ...
 
 
 def int8_graph_path(weights: Path) -> Path:
@@ -92,7 +100,7 @@ def int8_graph_problem(weights: Path) -> PerceptionError | None:
     return None
 
 
-def quantize_detector(detector: Detector, calibration: Sequence[np.ndarray], out: Path) -> Path:
+def quantize_detector(detector: QuantizableDetector, calibration: Sequence[np.ndarray], out: Path) -> Path:
     """Write the int8 graph of ``detector``'s checkpoint to ``out``, calibrated on RGB images.
 
     ``detector`` must run on ONNX Runtime in float32 (its exported graph is what is quantized).
