@@ -129,10 +129,10 @@ class FrameAnalyzer:
     @classmethod
     def build(cls, kb: TaskKB, settings: VisionSettings) -> FrameAnalyzer:
         weights = Path(settings.weights) if settings.weights else None
-        precision = settings.precision
+        precision, why = settings.precision, "vision.precision"
         if precision == "auto":
             precision, why = resolve_precision(weights, settings.backend)
-            log.info("detector precision %s: %s", precision, why)
+        log.info("detector precision %s: %s", precision, why)
         try:
             det_cfg = DetectorConfig(
                 imgsz=settings.imgsz,

@@ -4,6 +4,9 @@ Why: the live service runs one detector pass per analysed frame for every sessio
 cores. The int8 graph costs about a third less CPU per frame than the float32 one, and on the
 simulated cell's held-out seeds it scores the same Detector Protocol metrics (``inspect-assist
 detector score`` with ``--precision``; figures in ``assistant/perception/weights/README.md``).
+It is opt-in for the service (``vision.precision``): single confidences move by a few hundredths,
+enough to change the outcome of verifications that sit at the live operating point, which was
+tuned on float32.
 
 Choices:
 

@@ -3,9 +3,9 @@
 The shipped detector runs on rendered 320x240 frames of the simulated session, batch sizes 1, 2, 4,
 8 (the power-of-two sizes :mod:`assistant.vision` forms); each size is warmed (past the TorchScript
 trace for the torch backend) before timing. Reported: milliseconds per image (batch time / batch
-size). The suite measures the service's graph (ONNX Runtime, int8), the float32 ONNX Runtime graph
-and the torch backend in one run, all on one thread as the service runs the detector, so their
-ratios are read on the same load.
+size). The suite measures the service's graph (ONNX Runtime, float32), the opt-in int8 graph and
+the torch backend in one run, all on one thread as the service runs the detector, so their ratios
+are read on the same load.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ def measure_batching(
     sizes: Sequence[int] = (1, 2, 4, 8),
     runs: int = 10,
     backend: Literal["onnxruntime", "torch"] = "onnxruntime",
-    precision: Literal["float32", "int8"] = "int8",
+    precision: Literal["float32", "int8"] = "float32",
 ) -> dict[str, Summary]:
     from assistant.perception import Detector, DetectorConfig
     from assistant.vision import decode_jpeg

@@ -108,25 +108,25 @@ def write_report(results: dict[str, Any], out: Path) -> list[Path]:
            "frame->claim p50": (ns, [c["frame_to_claim_ms_all"]["p50"] for c in conc])}, log=False)  # fmt: skip
     plots.append(p)
     batch = results["detector_batch_ms_per_image"]
-    f32_batch = results.get("detector_batch_ms_per_image_float32") or {}
+    int8_batch = results.get("detector_batch_ms_per_image_int8") or {}
     torch_batch = results.get("detector_batch_ms_per_image_torch") or {}
     lines += ["", "## Detector cost per image by batch size (frames of several sessions in one call)", "",
-              "ONNX Runtime with the int8 graph is the service's detector; the float32 graph and torch (frozen "
-              "TorchScript trace) are measured in the same run for comparison, all on one thread as the "
-              "service runs the detector.", "",
-              "| batch | int8 p50 ms/image | p95 | float32 p50 | torch p50 | float32 / int8 | torch / int8 |",
+              "ONNX Runtime with the float32 graph is the service's detector; the opt-in int8 graph and torch "
+              "(frozen TorchScript trace) are measured in the same run for comparison, all on one thread as "
+              "the service runs the detector.", "",
+              "| batch | float32 p50 ms/image | p95 | int8 p50 | torch p50 | int8 / float32 | torch / float32 |",
               "|---|---|---|---|---|---|---|"]  # fmt: skip
 
     def _ratio(a: dict, b: dict) -> float | None:
         return a["p50"] / b["p50"] if a.get("p50") and b.get("p50") else None
 
     for k, v in batch.items():
-        f, t = f32_batch.get(k) or {}, torch_batch.get(k) or {}
-        lines.append(f"| {k} | {_fmt(v['p50'])} | {_fmt(v['p95'])} | {_fmt(f.get('p50'))} | {_fmt(t.get('p50'))} | "
-                     f"{_fmt(_ratio(f, v))} | {_fmt(_ratio(t, v))} |")  # fmt: skip
+        q, t = int8_batch.get(k) or {}, torch_batch.get(k) or {}
+        lines.append(f"| {k} | {_fmt(v['p50'])} | {_fmt(v['p95'])} | {_fmt(q.get('p50'))} | {_fmt(t.get('p50'))} | "
+                     f"{_fmt(_ratio(q, v))} | {_fmt(_ratio(t, v))} |")  # fmt: skip
     bs = [int(k) for k in batch]
-    series = {"ONNX Runtime int8 p50": (bs, [batch[k]["p50"] for k in batch])}
-    for name, other in (("ONNX Runtime float32 p50", f32_batch), ("torch p50", torch_batch)):
+    series = {"ONNX Runtime float32 p50": (bs, [batch[k]["p50"] for k in batch])}
+    for name, other in (("ONNX Runtime int8 p50", int8_batch), ("torch p50", torch_batch)):
         if other:
             series[name] = ([int(k) for k in other], [v["p50"] for v in other.values()])
     p = out / "detector_batching.png"

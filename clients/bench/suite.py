@@ -165,8 +165,8 @@ def run_suite(config: SuiteConfig, log: Callable[[str], None] = print) -> dict[s
         results["concurrent_sessions"] = conc
     log("detector cost by batch size ...")
     results["detector_batch_ms_per_image"] = measure_batching(folder, runs=3 if config.quick else 20)
-    results["detector_batch_ms_per_image_float32"] = measure_batching(
-        folder, runs=3 if config.quick else 20, precision="float32"
+    results["detector_batch_ms_per_image_int8"] = measure_batching(
+        folder, runs=3 if config.quick else 20, precision="int8"
     )
     results["detector_batch_ms_per_image_torch"] = measure_batching(
         folder, runs=3 if config.quick else 20, backend="torch", precision="float32"

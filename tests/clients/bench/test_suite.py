@@ -49,7 +49,7 @@ def test_quick_suite_writes_results_report_and_plots(tmp_path: Path) -> None:
     assert list(results["detector_batch_ms_per_image"]) == ["1", "2", "4", "8"]
     assert all(_finite(s) for s in results["detector_batch_ms_per_image"].values())
     assert list(results["detector_batch_ms_per_image_torch"]) == ["1", "2", "4", "8"]
-    assert list(results["detector_batch_ms_per_image_float32"]) == ["1", "2", "4", "8"]
+    assert list(results["detector_batch_ms_per_image_int8"]) == ["1", "2", "4", "8"]
     assert list(results["selection_ms_by_candidates"]) == ["6", "100", "1000"]
     assert all(_finite(s) for s in results["selection_ms_by_candidates"].values())
     learning = results["learning"]
