@@ -81,10 +81,8 @@ class VisionSettings(_Section):
     # int8: the weights' quantized sidecar graph (same Detector Protocol scores on held-out seeds,
     # about a third less CPU a frame; assistant.perception._quantize), ONNX Runtime only. auto: int8
     # when the backend is onnxruntime and the weights have a sidecar quantized from them, else
-    # float32 (the service log says which and why). Default float32: int8 moves single confidences
-    # enough that a marginal live verification and the demo's robot check change outcome, and the
-    # verifier's operating point was tuned on float32.
-    precision: Literal["auto", "float32", "int8"] = "float32"
+    # float32 (the service log says which and why).
+    precision: Literal["auto", "float32", "int8"] = "auto"
     # Detector intra-op threads (None: the runtime's choice). One: the service shares its cores with
     # speech and other sessions, and one thread per call wastes no CPU on intra-op hand-offs
     # (8-session soak: 4.1-4.4 analysed fps per session with 1, 3.8-4.1 with 2).

@@ -4,15 +4,18 @@ Why: the live service runs one detector pass per analysed frame for every sessio
 cores. The int8 graph costs about a third less CPU per frame than the float32 one, and on the
 simulated cell's held-out seeds it scores the same Detector Protocol metrics (``inspect-assist
 detector score`` with ``--precision``; figures in ``assistant/perception/weights/README.md``).
-It is opt-in for the service (``vision.precision``): single confidences move by a few hundredths,
-enough to change the outcome of verifications that sit at the live operating point, which was
-tuned on float32.
+The service takes it whenever it matches the weights in use (``vision.precision = "auto"``).
 
 Choices:
 
 * Static quantization in the QDQ format with ONNX Runtime's tools: weights int8 per output channel,
-  activations uint8 with MinMax ranges from calibration images run through the detector's own
-  letterbox (:meth:`Detector._network_input`), so the ranges are those the service will see.
+  activations uint8 with ranges from calibration images run through the detector's own letterbox
+  (:meth:`Detector.network_input`), so the ranges are those the service will see.
+* Activation ranges by percentile (99.999%), not MinMax: with MinMax ranges single confidences
+  moved by a few hundredths (a placed housing at 0.500 instead of float32's 0.545), enough to change
+  verifications that sit at the live operating point (tuned on float32) - a marginal view of the
+  verification tests and the demo's robot check failed. Percentile ranges keep the fine steps for
+  the common values (0.575 there) and pass both.
 * The graph is a *sidecar* of the checkpoint (``student.pt`` -> ``student.int8.onnx``) and records
   the SHA-256 of the checkpoint it came from in its metadata. A detector asked for int8 refuses a
   sidecar quantized from other weights, or a missing one, with a typed error that names the command
@@ -109,7 +112,13 @@ def quantize_detector(detector: QuantizableDetector, calibration: Sequence[np.nd
     ``detector`` must run on ONNX Runtime in float32 (its exported graph is what is quantized).
     """
     import onnx
-    from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
+    from onnxruntime.quantization import (
+        CalibrationDataReader,
+        CalibrationMethod,
+        QuantFormat,
+        QuantType,
+        quantize_static,
+    )
     from onnxruntime.quantization.shape_inference import quant_pre_process
 
     if detector.config.backend != "onnxruntime" or detector.config.precision != "float32":
@@ -146,6 +155,7 @@ def quantize_detector(detector: QuantizableDetector, calibration: Sequence[np.nd
             per_channel=True,
             activation_type=QuantType.QUInt8,
             weight_type=QuantType.QInt8,
+            calibrate_method=CalibrationMethod.Percentile,
         )
         model = onnx.load(str(quantized))
     for key, value in (

@@ -19,7 +19,7 @@ Choices (paper is silent):
 * ``precision="int8"`` (ONNX Runtime only) runs the checkpoint's statically quantized sidecar graph
   (``student.int8.onnx``, made by ``inspect-assist detector quantize``; see
   :mod:`assistant.perception._quantize`): about a third less CPU per frame, the same Detector
-  Protocol scores on held-out seeds. Opt-in (``vision.precision``) for the service; default float32.
+  Protocol scores on held-out seeds. The service uses it (``vision.precision``); the library default stays float32.
 * With ``backend="torch"`` and ``jit`` the fused network is traced and frozen once per input
   shape (TorchScript) after ``jit_after`` eager calls of that shape; outputs match eager execution
   to float precision and one-off calls never pay for a trace. Frozen only, not

@@ -3,7 +3,7 @@
 The shipped detector runs on rendered 320x240 frames of the simulated session, batch sizes 1, 2, 4,
 8 (the power-of-two sizes :mod:`assistant.vision` forms); each size is warmed (past the TorchScript
 trace for the torch backend) before timing. Reported: milliseconds per image (batch time / batch
-size). The suite measures the service's graph (ONNX Runtime, float32), the opt-in int8 graph and
+size). The suite measures ONNX Runtime's float32 graph, its int8 graph (the service's default) and
 the torch backend in one run, all on one thread as the service runs the detector, so their ratios
 are read on the same load.
 """

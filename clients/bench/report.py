@@ -111,8 +111,8 @@ def write_report(results: dict[str, Any], out: Path) -> list[Path]:
     int8_batch = results.get("detector_batch_ms_per_image_int8") or {}
     torch_batch = results.get("detector_batch_ms_per_image_torch") or {}
     lines += ["", "## Detector cost per image by batch size (frames of several sessions in one call)", "",
-              "ONNX Runtime with the float32 graph is the service's detector; the opt-in int8 graph and torch "
-              "(frozen TorchScript trace) are measured in the same run for comparison, all on one thread as "
+              "ONNX Runtime's float32 graph, its int8 graph (the service's default, vision.precision auto) "
+              "and torch (frozen TorchScript trace), measured in the same run, all on one thread as "
               "the service runs the detector.", "",
               "| batch | float32 p50 ms/image | p95 | int8 p50 | torch p50 | int8 / float32 | torch / float32 |",
               "|---|---|---|---|---|---|---|"]  # fmt: skip

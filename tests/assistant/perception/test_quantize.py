@@ -107,7 +107,7 @@ def test_int8_runs_on_onnxruntime_only() -> None:
 
 
 def test_the_service_picks_int8_when_it_can_and_says_why_not(tmp_path: Path) -> None:
-    assert VisionSettings().precision == "float32"  # the operating point was tuned on float32
+    assert VisionSettings().precision == "auto"
     assert resolve_precision(None, "onnxruntime")[0] == "int8"
     precision, why = resolve_precision(None, "torch")
     assert precision == "float32" and "torch" in why
