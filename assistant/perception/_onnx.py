@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from assistant.perception._quantize import weights_sha256
+
 __all__ = ["OnnxNetwork", "detector_cache_dir", "export_graph", "scores_network"]
 
 _FORMAT = "yolo-one2many-scores-v1"  # what the exported graph returns; part of the cache key
@@ -47,12 +49,8 @@ def detector_cache_dir() -> Path:
 
 
 def _cache_key(weights: Path, torch_version: str) -> str:
-    h = hashlib.sha256()
-    with weights.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    h.update(f"|{torch_version}|{_FORMAT}|{_OPSET}".encode())
-    return h.hexdigest()[:32]
+    key = f"{weights_sha256(weights)}|{torch_version}|{_FORMAT}|{_OPSET}"
+    return hashlib.sha256(key.encode()).hexdigest()[:32]
 
 
 def scores_network(model: Any) -> Any:
