@@ -72,6 +72,14 @@ class SpeechSettings(_Section):
     partial_max_running: int = Field(default=0, ge=0)
 
 
+class IntentSettings(_Section):
+    # A learned second opinion on the intent name beside the rules (assistant.speech.intents.classifier):
+    # on phrasings written apart from both, intent accuracy 0.907 / 0.880 with it, 0.842 / 0.825
+    # without (gearbox / bearing_block). Off: the rules alone, no sentence encoder loaded.
+    classifier: bool = True
+    head: str | None = None  # None -> the shipped head
+
+
 class VisionSettings(_Section):
     enabled: bool = True
     weights: str | None = None  # None -> shipped student weights
@@ -146,6 +154,7 @@ class ServiceConfig(Settings):
     limits: LimitsConfig = Field(default_factory=LimitsConfig)
     access: AccessConfig = Field(default_factory=AccessConfig)  # tokens; required off loopback
     speech: SpeechSettings = Field(default_factory=SpeechSettings)
+    intents: IntentSettings = Field(default_factory=IntentSettings)
     vision: VisionSettings = Field(default_factory=VisionSettings)
     deficits: DeficitConfig = Field(default_factory=DeficitConfig)
     reasoning_preset: str = "live"

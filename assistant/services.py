@@ -22,6 +22,7 @@ import hashlib
 import logging
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from assistant.config import ServiceConfig
@@ -34,6 +35,7 @@ from protocols.transport import TransportError
 if TYPE_CHECKING:
     from assistant.live_view import LiveView
     from assistant.speech import PipelineConfig
+    from assistant.speech.intents import IntentClassifier
     from assistant.speech.load import RecognizerLoad
     from assistant.speech.stt import WhisperSTT
     from assistant.vision import FrameAnalyzer
@@ -73,6 +75,7 @@ class Services:
     stt_executor: ThreadPoolExecutor | None = None
     stt_load: RecognizerLoad | None = None  # decodes in flight on stt_executor (partials yield to it)
     analyzer: FrameAnalyzer | None = None
+    intent_classifier: IntentClassifier | None = None  # shared by every session's parser
     bridge: ZenohBridge | None = None
     live_view: LiveView | None = None
     robot_label_confidence: float = 0.9
@@ -150,6 +153,14 @@ class Services:
                 max_workers=cfg.speech.num_workers, thread_name_prefix="stt"
             )
             self.stt_load = RecognizerLoad(cfg.speech.num_workers, cfg.speech.partial_max_running)
+        if cfg.intents.classifier:
+            from assistant.speech.intents import IntentClassifier, IntentClassifierError
+
+            head = Path(cfg.intents.head) if cfg.intents.head else None
+            try:
+                self.intent_classifier = IntentClassifier.shipped(head)
+            except IntentClassifierError as exc:
+                raise ServiceStartupError(str(exc)) from None
         if cfg.vision.enabled:
             from assistant.vision import FrameAnalyzer
 

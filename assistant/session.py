@@ -149,7 +149,7 @@ class Session:
         )
         self.dialogue = DialogueProcessor(
             engine,
-            IntentParser(self.kb),
+            IntentParser(self.kb, classifier=svc.intent_classifier),
             self.board,
             self.recorder,
             self.deficits,
@@ -192,8 +192,10 @@ class Session:
         self.output.trace = self.trace
         self.deficits.trace_file = self.trace.path.name
         if svc.stt is not None:
+            # The rules alone judge the end of a turn: it runs on every partial transcript, and
+            # an unrecognised request only keeps the longer pause (the measured cut-early rate is theirs).
             judge = IntentTurnJudge(
-                self.dialogue.intents, svc.speech_config.turns, self.engine.intent_context
+                IntentParser(self.kb), svc.speech_config.turns, self.engine.intent_context
             )
             self.speech_pipeline = SpeechPipeline(
                 svc.speech_config,

@@ -32,6 +32,7 @@ _COMMAND_MODULES: list[tuple[str, str | None]] = [
     ("clients.commands.inspection", None),
     ("clients.commands.serve", None),
     ("clients.commands.tokens", "tokens"),
+    ("clients.commands.intents", "intents"),
     ("clients.commands.glasses", None),
     ("clients.commands.demo", None),
     ("clients.commands.learn", None),

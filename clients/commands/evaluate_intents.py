@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import NoReturn
 
 import typer
-from rich.console import Console
 
 from kb import KBValidationError, TaskKB, load_kb, shipped_task
 
@@ -49,22 +48,45 @@ def intents(
         [], "--task", help="Task id or KB file (repeatable); default: the shipped gearbox and bearing_block."
     ),
     min_cases: int = typer.Option(300, "--min-cases", min=1, help="Utterances per task and split."),
+    parser: str = typer.Option(
+        "classifier",
+        "--parser",
+        help="classifier: the service's parser (rules + learned intent); rules: alone.",
+    ),
+    head: Path | None = typer.Option(
+        None, "--head", help="Intent head (.npz) for --parser classifier; default: the shipped one."
+    ),
 ) -> None:
     """Intent and slot accuracy of the parser on generated paraphrases (held-out split reported)."""
     from clients.intents_eval import GeneratorConfig, evaluate_intents
 
+    if parser not in ("classifier", "rules"):
+        _fail(f"unknown parser {parser!r}: classifier | rules", 2)
     kbs = [_load(t) for t in (task or _SHIPPED)]
+    classifier = None
+    if parser == "classifier":
+        from assistant.speech.intents import IntentClassifier, IntentClassifierError
+
+        try:
+            classifier = IntentClassifier.shipped(head)
+        except IntentClassifierError as exc:
+            _fail(str(exc).splitlines()[0], 2)
     try:
-        summary = evaluate_intents(kbs, out, GeneratorConfig(min_cases=min_cases))
+        summary = evaluate_intents(kbs, out, GeneratorConfig(min_cases=min_cases), classifier)
     except OSError as exc:
         _fail(f"{out}: cannot write: {exc.strerror or exc}", 1)
-    console = Console()
+    for name, splits in summary.get("rules_only", {}).items():
+        for split in ("heldout", "dev"):
+            d = splits[split]
+            typer.echo(
+                f"{name:14} {split:8} rules alone: intent {d['intent_accuracy']:.3f}  slots {d['slot_accuracy']:.3f}"
+            )
     for name, splits in summary["tasks"].items():
         for split in ("heldout", "dev"):
             d = splits[split]
-            console.print(
+            typer.echo(
                 f"{name:14} {split:8} N={d['n']:4}  intent {d['intent_accuracy']:.3f}  "
                 f"slots {d['slot_accuracy']:.3f}  asked back {d['asked_back']}  failures {len(d['failures'])}"
             )
     verdict = "meets" if summary["meets_target"] else "misses"
-    console.print(f"heldout {verdict} the {summary['target']:.2f} target; wrote {out / 'intents.md'}")
+    typer.echo(f"heldout {verdict} the {summary['target']:.2f} target; wrote {out / 'intents.md'}")

@@ -63,6 +63,9 @@ class ReplayOptions(BaseModel):
     identity_keep: float | None = Field(default=None, ge=0.0, lt=1.0)  # None: the tracker's default
     slot_near_target: bool | None = None  # None: the perception default
     speech: Literal["rerun", "recorded"] = "rerun"
+    # the service's parser: the rules with the learned intent classifier (assistant.config.IntentSettings)
+    intent_classifier: bool = True
+    intent_head: Path | None = None  # None: the shipped head
 
 
 @dataclass
@@ -243,7 +246,12 @@ def replay_recording(
     writer = TraceWriter(TraceConfig(directory=tmp_dir), session, info)
     emit = _Out(writer, session)
     engine = ReasoningEngine(kb, options.reasoning, t0=t0 / 1e9)
-    parser = IntentParser(kb)
+    classifier = None
+    if options.intent_classifier:
+        from assistant.speech.intents import IntentClassifier
+
+        classifier = IntentClassifier.shipped(options.intent_head)
+    parser = IntentParser(kb, classifier=classifier)
     shown: dict[str, str] = {}
     last_step: tuple[str | None, tuple[str, ...]] = (None, ())
     pending = list(utterances)

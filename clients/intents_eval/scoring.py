@@ -143,7 +143,13 @@ def _pct(x: float) -> str:
     return f"{100 * x:.1f}%"
 
 
-def render_markdown(reports: Sequence[SplitReport], target: float, max_failures: int = 40) -> str:
+def render_markdown(
+    reports: Sequence[SplitReport],
+    target: float,
+    max_failures: int = 40,
+    parser: str = "rules",
+    rules_only: dict[str, dict[str, dict[str, float]]] | None = None,
+) -> str:
     lines = [
         "# Intent understanding on generated paraphrases",
         "",
@@ -162,6 +168,20 @@ def render_markdown(reports: Sequence[SplitReport], target: float, max_failures:
             f"{_pct(d['slot_accuracy'])} ({d['n_slot_cases']}) | {d['asked_back']} | {d['noisy']['n']} | "
             f"{_pct(d['noisy']['intent_accuracy'])} |"
         )
+    lines += ["", f"Parser scored: **{parser}**."]
+    if rules_only:
+        lines += [
+            "",
+            "The rules alone on the same utterances, for comparison:",
+            "",
+            "| task | split | intent acc. | slot acc. |",
+            "|---|---|---|---|",
+        ]
+        for task, splits in rules_only.items():
+            for split, d in splits.items():
+                lines.append(
+                    f"| {task} | {split} | {_pct(d['intent_accuracy'])} | {_pct(d['slot_accuracy'])} |"
+                )
     for r in reports:
         confusion = r.confusion()
         labels = sorted({k for row in confusion.values() for k in row} | set(confusion))

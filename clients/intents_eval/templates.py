@@ -2,10 +2,11 @@
 
 These templates are written from how operators talk at a fixture, not from the parser: this module
 imports nothing (in particular not ``assistant.speech.intents.vocabulary``), and a test checks that
-the generator never imports the parser's package. Each intent has two disjoint template lists:
+the generator and the template modules never import the parser's package. Each intent has two disjoint template lists:
 
 * ``dev`` - the phrasings the parser may be tuned on (:mod:`clients.intents_eval.templates_dev`);
-* ``heldout`` - the phrasings the reported figures come from; the parser was not tuned on them.
+* ``heldout`` - the phrasings the reported figures come from; the parser was not tuned on them
+  (:mod:`clients.intents_eval.templates_heldout`).
 
 History, so the figures can be judged: a first held-out list was used for the first report (intent
 accuracy 0.923 gearbox / 0.926 bearing_block after tuning on dev only, its failures unread); it was
@@ -24,9 +25,15 @@ after that, without reading the parser or running it, and scored once: intent 0.
 apart from it showed how much of their score was shared style (British "what's this bit then",
 "that's step one sorted", "the cover's come out again", tag questions "... is it?", "yeah so" as an
 opening, "next week" as a date). The parser was tuned on its failures and it was folded into dev
-(``_FOURTH_HELDOUT``). The present held-out list and lead-ins were written after that, again without
-reading or running the parser and in a different voice than the fourth, and scored once (figures in the
-README).
+(``_FOURTH_HELDOUT``). A fifth list and lead-ins were written after that, again without reading or
+running the parser and in a different voice than the fourth, and scored once: intent 0.783 / 0.771,
+slots 0.845 / 0.848. Rules tuned on each list kept reaching about 0.8 on the next one, so the parser
+got a learned second opinion on the intent name (:mod:`assistant.speech.intents.classifier`); its
+settings were chosen on the fifth list (with the classifier: intent 0.897 / 0.849, slots 0.966 /
+0.983), which was then folded into dev (``_FIFTH_HELDOUT``, with its lead-ins) and into the
+classifier's training data. The present held-out list (:mod:`clients.intents_eval.templates_heldout`)
+was written after that by someone who read neither the parser, nor the classifier, nor any earlier
+list, in other voices again (its docstring says which), and scored once (figures in the README).
 
 Placeholders, filled from the KB by :mod:`clients.intents_eval.paraphrases`:
 ``{part}`` a part name or synonym, ``{pp}`` / ``{past}`` / ``{verb}`` the participle, past and base
@@ -45,89 +52,15 @@ from __future__ import annotations
 from typing import Final
 
 from clients.intents_eval.templates_dev import DEV_TEMPLATES
+from clients.intents_eval.templates_heldout import HELDOUT_FILLERS, HELDOUT_TEMPLATES
 
 __all__ = ["FILLERS", "TEMPLATES", "Template"]
 
 Template = tuple[str, str, str]  # (label, mode, text)
 
-_HELDOUT: Final[list[Template]] = [
-    ("part_query", "plain", "this one, what is it?"),
-    ("part_query", "plain", "what've I picked up here, d'you know?"),
-    ("part_query", "part", "the {part}, what's that then?"),
-    ("part_query", "part", "remind me what the {part} looks like"),
-    ("where_part", "part", "{part} goes where?"),
-    ("where_part", "part", "where does this {part} want to go?"),
-    ("where_part", "part", "show me where to stick the {part}"),
-    ("where_part", "part", "where's the {part} sit on this?"),
-    ("next_step", "plain", "what's the next job?"),
-    ("next_step", "plain", "and the next bit?"),
-    ("next_step", "plain", "tell us what's next"),
-    ("next_step", "plain", "what do I do after that, then?"),
-    ("current_step", "plain", "what step's this, then?"),
-    ("current_step", "plain", "which step have we got now?"),
-    ("current_step", "plain", "where've we got to?"),
-    ("current_step", "plain", "this is what step?"),
-    ("why_not", "plain", "why's it not moving on, I've done it"),
-    ("why_not", "plain", "why's this step not cleared yet?"),
-    ("why_not", "plain", "it's not going on to the next one, is it broken?"),
-    ("why_not", "plain", "why hasn't it ticked this one off yet?"),
-    ("history", "plain", "whatt have I done up to here?"),
-    ("history", "plain", "go over what I've done, quick"),
-    ("history", "plain", "how many are done now?"),
-    ("history", "plain", "what's finished, what's not?"),
-    ("tools", "plain", "does this one ned a tool?"),
-    ("tools", "plain", "what am I using for this, just my hands?"),
-    ("tools", "plain", "what kit's this need?"),
-    ("tools", "plain", "what tool d'you want me to use?"),
-    ("safety", "plain", "can I trap my fingers on this?"),
-    ("safety", "plain", "glasses on for this one or not?"),
-    ("safety", "plain", "is it alright to do this one with gloves on?"),
-    ("safety", "plain", "what's the safety bit for this step?"),
-    ("repeat", "plain", "sorry, you cut out there"),
-    ("repeat", "plain", "one more time, sorry"),
-    ("repeat", "plain", "you what?"),
-    ("repeat", "plain", "say that agan?"),
-    ("request_check", "part", "get the robot on the {part}, will you?"),
-    ("request_check", "part", "robot, chek that {part}"),
-    ("request_check", "part", "can I get a check on the {part}?"),
-    ("request_check", "plain", "check that for me, would you?"),
-    ("troubleshooting", "problem", "{problem} again"),
-    ("troubleshooting", "problem", "right, {problem}, now what do I do?"),
-    ("troubleshooting", "problem", "it's no good, {problem}"),
-    ("troubleshooting", "problem", "it's playing up, {problem}"),
-    ("confirm", "part", "sorted the {part}, it's {pp}"),
-    ("confirm", "part", "that's the {part} in, I think"),
-    ("confirm", "part", "just {past} the {part}, it's fine"),
-    ("confirm", "claim", "yep, {claim}"),
-    ("confirm", "step", "step {n}'s done and dusted"),
-    ("confirm", "context", "done it, yeah"),
-    ("correct", "part", "it's not {pp} right, the {part}"),
-    ("correct", "part", "I think the {part} got {pp} wrong"),
-    ("correct", "part", "wait, the {part}'s upside down"),
-    ("correct", "part", "the {part} still isn't sat properly"),
-    ("correct", "context", "no, that's not in"),
-    ("correct", "cf", "{cf} by the look of it"),
-    ("removal", "part", "sorry, the {part}'s back out"),
-    ("removal", "part", "the {part} popped back out again"),
-    ("removal", "part", "pulling the {part} out, it's not right"),
-    ("removal", "part", "just knocked the {part} off"),
-    ("removal", "part", "the {part}'s off again, I'm redoing it"),
-    ("removal", "part", "the {part} dropped out when I turned it"),
-    ("claim_status", "part", "the {part}'s {pp} now, isn't it?"),
-    ("claim_status", "part", "the {part} is {pp}, right?"),
-    ("claim_status", "part", "not sure if the {part}'s in right"),
-    ("claim_status", "part", "{part} look alright to you?"),
-    ("claim_status", "context", "that alright?"),
-    ("claim_status", "context", "that's on, innit?"),
-    ("unknown", "plain", "is it half five yet?"),
-    ("unknown", "plain", "what's the canteen doing today?"),
-    ("unknown", "plain", "tell Dave I'll be five minutes"),
-    ("unknown", "plain", "has anyone seen my phone?"),
-]
-
 TEMPLATES: Final[dict[str, list[Template]]] = {
     "dev": DEV_TEMPLATES,
-    "heldout": _HELDOUT,
+    "heldout": HELDOUT_TEMPLATES,
 }
 
 # Lead-ins people add before a sentence; one list per split as well.
@@ -137,6 +70,7 @@ FILLERS: Final[dict[str, list[str]]] = {
         "ok so ", "er, ", "okay so ", "hmm, ", "look, ", "now then, ",
         "erm, ", "so then, ", "oh, ", "ok, ", "hang on, ",  # the third held-out list's, folded in
         "actually, ", "yeah so ", "right so ", "ah, ", "just quickly, ",  # the fourth's
+        "so yeah, ", "yeah, ", "ey up, ", "mate, ", "go on then, ",  # the fifth's
     ],
-    "heldout": ["so yeah, ", "yeah, ", "ey up, ", "mate, ", "go on then, "],
+    "heldout": HELDOUT_FILLERS,
 }  # fmt: skip

@@ -32,8 +32,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from rapidfuzz import fuzz
 
+from assistant.speech.intents.classifier import IntentClassifier, cue_vector
 from assistant.speech.intents.kb_terms import KBTerms, MatchThresholds, PartHit
 from assistant.speech.intents.text import clauses, normalize
 from assistant.speech.intents.types import Intent, IntentContext, IntentParserConfig, IntentSlots, as_context
@@ -253,9 +255,20 @@ def _analyse(text: str) -> _Utterance:
 
 
 class IntentParser:
-    def __init__(self, kb: TaskKB, config: IntentParserConfig | None = None) -> None:
+    """The rules of the module docstring; with a ``classifier``, a learned second opinion on the name.
+
+    With a classifier (:mod:`assistant.speech.intents.classifier`) the rules' intent stands unless
+    the classifier names another intent with probability >= ``config.classifier_min_probability``;
+    the utterance is then parsed again as that intent, so the slots still come from the KB's words.
+    An utterance the rules ask back about keeps the question: the classifier knows no slots.
+    """
+
+    def __init__(
+        self, kb: TaskKB, config: IntentParserConfig | None = None, classifier: IntentClassifier | None = None
+    ) -> None:
         self.kb = kb
         self.config = config or IntentParserConfig()
+        self.classifier = classifier
         cfg = self.config
         self.terms = KBTerms(kb, MatchThresholds(cfg.part_threshold, cfg.keyword_threshold, cfg.short_word))
         self._patterns = {
@@ -285,6 +298,8 @@ class IntentParser:
     def parse(self, text: str, context: IntentContext | Mapping[str, Any] | None = None) -> Intent:
         """Parse one utterance; ``context`` may be an :class:`IntentContext` or the engine's dict."""
         intent = self._parse(text, context)
+        if self.classifier is not None and not intent.clarify and normalize(text):
+            intent = self._second_opinion(text, context, intent)
         if intent.name == "confirm" and not intent.clarify and _has_phrase(normalize(text), _SPLIT_NEGATIVES):
             # "in correctly" is how the recogniser writes "incorrectly": never act on it as a yes
             return Intent(
@@ -293,7 +308,29 @@ class IntentParser:
             )  # fmt: skip
         return intent
 
-    def _parse(self, text: str, context: IntentContext | Mapping[str, Any] | None = None) -> Intent:
+    def sentence_cues(self, text: str) -> np.ndarray:
+        """The classifier's sentence-type cues of ``text`` (rules 1 and 2: question, polarity)."""
+        if not normalize(text):
+            return cue_vector(False, "positive")
+        u = _analyse(text)
+        return cue_vector(u.question, polarity(u.stated, self.terms.part_words) if u.stated else "positive")
+
+    def _second_opinion(
+        self, text: str, context: IntentContext | Mapping[str, Any] | None, intent: Intent
+    ) -> Intent:
+        assert self.classifier is not None
+        ((label, p),) = self.classifier.classify([text], self.sentence_cues(text)[None, :])
+        ruled = "removal" if intent.name == "correct" and intent.removal else intent.name
+        if label == ruled or p < self.config.classifier_min_probability:
+            return intent
+        return self._parse(text, context, forced=(label, 0.9 * p))
+
+    def _parse(
+        self,
+        text: str,
+        context: IntentContext | Mapping[str, Any] | None = None,
+        forced: tuple[str, float] | None = None,
+    ) -> Intent:
         ctx = as_context(context)
         if not normalize(text):
             return Intent("unknown", IntentSlots(), 0.0, text)
@@ -332,6 +369,8 @@ class IntentParser:
         def statement(name: str, conf: float, removal: bool = False) -> Intent:
             return self._statement(name, conf, tokens, text, ctx, make, hits, step_ref, removal)
 
+        if forced is not None:
+            return self._forced(*forced, norm, text, make, statement)
         if len(tokens) == 1 and tokens[0] in ("what", "pardon", "sorry", "huh", "eh"):
             return make("repeat", 0.8, part=None)
         if self._score("repeat", tokens):
@@ -493,6 +532,31 @@ class IntentParser:
             if u.weak_yes and pol == "positive" and any(in_vocab(t, STATE_WORDS) for t in tokens):
                 return statement("confirm", 0.7)  # "okay, it is in": the leading okay was a yes
         return Intent("unknown", IntentSlots(), 0.0, text)
+
+    def _forced(
+        self,
+        label: str,
+        conf: float,
+        norm: str,
+        text: str,
+        make: Callable[..., Intent],
+        statement: Callable[..., Intent],
+    ) -> Intent:
+        """The utterance as the intent the classifier named, with the slots the rules find for it."""
+        if label in ("confirm", "correct", "claim_status"):
+            return statement(label, conf)
+        if label == "removal":
+            return statement("correct", conf, removal=True)
+        if label == "troubleshooting":
+            problem = self.terms.match_problem(norm)
+            if problem is not None and problem[2] >= self.config.problem_threshold:
+                return make("troubleshooting", conf, step=problem[0], problem=problem[1], part=None)
+            return make("troubleshooting", conf, part=None)
+        if label in ("where_part", "part_query", "request_check"):
+            return make(label, conf)
+        if label == "unknown":
+            return Intent("unknown", IntentSlots(), 0.0, text)
+        return make(label, conf, part=None)
 
     @staticmethod
     def _state_word(token: str) -> bool:

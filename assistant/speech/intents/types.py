@@ -42,6 +42,9 @@ class IntentParserConfig(BaseModel):
     short_word: int = Field(default=4, ge=1)  # phrases this short must match exactly
     # "I think it is in": still a label, but a weaker one (the engine uses confidence as rho).
     hedge_factor: float = Field(default=0.75, gt=0.0, le=1.0)
+    # With a learned classifier: it overrides the rules' intent name from this probability on
+    # (assistant.speech.intents.classifier; chosen on the fifth list of phrasings, now dev).
+    classifier_min_probability: float = Field(default=0.3, ge=0.0, le=1.0)
 
 
 @dataclass(frozen=True, slots=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from clients.intents_eval import paraphrases, templates, templates_dev
+from clients.intents_eval import paraphrases, templates, templates_dev, templates_heldout
 from clients.intents_eval.paraphrases import GeneratorConfig, generate
 from kb import load_kb, shipped_task
 
@@ -64,7 +64,7 @@ def test_noise_changes_letters_but_never_number_words() -> None:
 
 
 def test_generator_never_imports_the_parser() -> None:
-    for module in (paraphrases, templates, templates_dev):
+    for module in (paraphrases, templates, templates_dev, templates_heldout):
         tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
         imported = [
             alias.name if isinstance(node, ast.Import) else node.module or ""
