@@ -164,3 +164,26 @@ def test_shipped_classifier_keeps_what_the_rules_get_right(shipped: IntentClassi
     assert got.name == "correct" and got.removal and got.slots.claim == "housing_placed"
     assert parser.parse("the cover is seated", {"current_step": "S4"}).name == "confirm"
     assert parser.parse("has anyone seen my phone charger").name == "unknown"
+
+
+def test_service_refuses_to_start_with_a_bad_head(tmp_path: Path) -> None:
+    from assistant.config import load_service_config
+    from assistant.services import Services, ServiceStartupError
+
+    bad = tmp_path / "head.npz"
+    bad.write_bytes(b"not a head")
+    overrides = {
+        "task": shipped_task("gearbox"),
+        "trace_dir": tmp_path / "traces",
+        "speech.enabled": False,
+        "vision.enabled": False,
+        "zenoh_enabled": False,
+        "intents.head": str(bad),
+    }
+    with pytest.raises(ServiceStartupError, match="not a readable intent head"):
+        Services.build(load_service_config(env={}, overrides=overrides))
+    off = Services.build(load_service_config(env={}, overrides=overrides | {"intents.classifier": False}))
+    try:
+        assert off.intent_classifier is None
+    finally:
+        off.close()
