@@ -16,6 +16,12 @@ Choices:
   verifications that sit at the live operating point (tuned on float32) - a marginal view of the
   verification tests and the demo's robot check failed. Percentile ranges keep the fine steps for
   the common values (0.575 there) and pass both.
+* The detection head (the network's last module, :func:`head_nodes`) stays float32. With the
+  whole network in int8 the per-class confidences of a look-alike part in a slot shifted enough
+  that a small gear on the wrong shaft was verified as inserted in one live session (seed 202,
+  ``evaluate live`` rescored on the same frames: worst-session false support 0.023 with the head in
+  int8, 0.000 with it in float32 and with the float32 graph). The float head costs about 0.3 ms of
+  the 2.5-3 ms a frame int8 saves at 320 px (``bench perception``).
 * The graph is a *sidecar* of the checkpoint (``student.pt`` -> ``student.int8.onnx``) and records
   the SHA-256 of the checkpoint it came from in its metadata. A detector asked for int8 refuses a
   sidecar quantized from other weights, or a missing one, with a typed error that names the command
@@ -49,6 +55,7 @@ __all__ = [
 
 WEIGHTS_SHA_KEY = "inspect.weights_sha256"
 CALIBRATION_KEY = "inspect.calibration_images"
+FLOAT_HEAD_KEY = "inspect.float_head"
 MIN_CALIBRATION = 4
 
 
@@ -106,10 +113,29 @@ def int8_graph_problem(weights: Path) -> PerceptionError | None:
     return None
 
 
-def quantize_detector(detector: QuantizableDetector, calibration: Sequence[np.ndarray], out: Path) -> Path:
+def head_nodes(model: Any) -> list[str]:
+    """Names of the nodes of the network's last top-level module (the detection head).
+
+    The exported graph names nodes after the module path (``/m/model.23/cv3.0/...``); the head is the
+    module with the highest index.
+    """
+    indexed: dict[int, list[str]] = {}
+    for node in model.graph.node:
+        parts = node.name.split("/")
+        for part in parts:
+            if part.startswith("model.") and part[6:].isdigit():
+                indexed.setdefault(int(part[6:]), []).append(node.name)
+                break
+    return indexed[max(indexed)] if indexed else []
+
+
+def quantize_detector(
+    detector: QuantizableDetector, calibration: Sequence[np.ndarray], out: Path, float_head: bool = True
+) -> Path:
     """Write the int8 graph of ``detector``'s checkpoint to ``out``, calibrated on RGB images.
 
     ``detector`` must run on ONNX Runtime in float32 (its exported graph is what is quantized).
+    ``float_head`` keeps the detection head in float32 (module docstring).
     """
     import onnx
     from onnxruntime.quantization import (
@@ -147,6 +173,7 @@ def quantize_detector(detector: QuantizableDetector, calibration: Sequence[np.nd
         prepared = Path(tmp) / "prepared.onnx"
         quant_pre_process(str(source), str(prepared), skip_symbolic_shape=True)
         quantized = Path(tmp) / "int8.onnx"
+        exclude = head_nodes(onnx.load(str(prepared))) if float_head else []
         quantize_static(
             str(prepared),
             str(quantized),
@@ -156,11 +183,13 @@ def quantize_detector(detector: QuantizableDetector, calibration: Sequence[np.nd
             activation_type=QuantType.QUInt8,
             weight_type=QuantType.QInt8,
             calibrate_method=CalibrationMethod.Percentile,
+            nodes_to_exclude=exclude,
         )
         model = onnx.load(str(quantized))
     for key, value in (
         (WEIGHTS_SHA_KEY, weights_sha256(detector.weights)),
         (CALIBRATION_KEY, str(len(inputs))),
+        (FLOAT_HEAD_KEY, str(bool(exclude)).lower()),
     ):
         prop = model.metadata_props.add()
         prop.key, prop.value = key, value

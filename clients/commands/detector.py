@@ -294,6 +294,9 @@ def quantize_cmd(
     seed: int = typer.Option(0, "--seed", help="Export seed when --data is not given (the training seed)."),
     out: Path | None = typer.Option(None, "--out", help="Default: the weights' sidecar, W.int8.onnx."),
     imgsz: int = typer.Option(320, "--imgsz", min=32),
+    float_head: bool = typer.Option(
+        True, "--float-head/--int8-head", help="Keep the detection head in float32 (the default)."
+    ),
 ) -> None:
     """Write the int8 graph of a checkpoint (static QDQ quantization calibrated on rendered images)."""
     import tempfile
@@ -329,7 +332,7 @@ def quantize_cmd(
             frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
         try:
             detector = Detector(weights, DetectorConfig(imgsz=imgsz))
-            quantize_detector(detector, frames, target)
+            quantize_detector(detector, frames, target, float_head=float_head)
         except (PerceptionError, OSError, ValueError) as exc:
             fail(str(exc))
         source = f"a rendered export, seed {seed}" if rendered else str(data)

@@ -59,6 +59,8 @@ class ReplayOptions(BaseModel):
     weights: Path | None = None  # detector weights; None: the shipped student
     imgsz: int = Field(default=320, ge=64)
     conf: float = Field(default=0.10, ge=0.0, le=1.0)
+    # as the service's vision.precision: auto runs the int8 sidecar graph when it matches the weights
+    precision: Literal["auto", "float32", "int8"] = "auto"
     evidence: Literal["rerun", "detections", "recorded"] = "rerun"
     identity_keep: float | None = Field(default=None, ge=0.0, lt=1.0)  # None: the tracker's default
     slot_near_target: bool | None = None  # None: the perception default
@@ -193,7 +195,12 @@ def _evidence_source(
             claims = {c.id: claim_role_evidence(kb, c.id, dets, slot_near_target=near) for c in kb.claims}
             yield t_ns, jpeg, ev.model_copy(update={"claims": claims, "detections": dets})
         return
-    det_cfg = DetectorConfig(imgsz=options.imgsz, conf=options.conf)
+    precision = options.precision
+    if precision == "auto":
+        from assistant.vision import resolve_precision
+
+        precision, _why = resolve_precision(options.weights, "onnxruntime")
+    det_cfg = DetectorConfig(imgsz=options.imgsz, conf=options.conf, precision=precision)
     config = PerceptionConfig(weights=options.weights, detector=det_cfg, tracker=tracker)
     if options.slot_near_target is not None:
         config = config.model_copy(update={"slot_near_target": options.slot_near_target})

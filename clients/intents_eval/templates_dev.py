@@ -721,6 +721,27 @@ _FIFTH_HELDOUT: Final[list[Template]] = [
     ("unknown", "plain", "has anyone seen my phone?"),
 ]
 
+# Acknowledgements and greetings are not answers: added after the live evaluation, where a classifier
+# trained without them read a garbled transcript after a confirmation request as a "yes" (and would
+# have read "thank you" as one, probability 0.98).
+_ACKNOWLEDGEMENTS: Final[list[Template]] = [
+    ("unknown", "plain", "thank you"),
+    ("unknown", "plain", "thanks a lot"),
+    ("unknown", "plain", "great, thanks"),
+    ("unknown", "plain", "okay, thanks"),
+    ("unknown", "plain", "cheers"),
+    ("unknown", "plain", "nice one, thanks"),
+    ("unknown", "plain", "perfect, thank you"),
+    ("unknown", "plain", "hello there"),
+    ("unknown", "plain", "good morning"),
+    ("unknown", "plain", "see you later"),
+    ("unknown", "plain", "fair enough"),
+    ("unknown", "plain", "I see"),
+    ("unknown", "plain", "understood"),
+    ("unknown", "plain", "hmm"),
+    ("unknown", "plain", "interesting"),
+]
+
 DEV_TEMPLATES: Final[list[Template]] = [
     *_DEV,
     *_FORMER_HELDOUT,
@@ -728,4 +749,5 @@ DEV_TEMPLATES: Final[list[Template]] = [
     *_THIRD_HELDOUT,
     *_FOURTH_HELDOUT,
     *_FIFTH_HELDOUT,
+    *_ACKNOWLEDGEMENTS,
 ]

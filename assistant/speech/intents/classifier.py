@@ -10,7 +10,13 @@ wordings near seen ones, so a linear head on its embedding generalises to anothe
 The classifier decides only the intent *name*; the parser still finds the slots (part, claim, step,
 problem) from the KB's words and still asks back when unsure (:class:`IntentParser` with a
 classifier: the rules' intent stands unless the classifier names another one with probability at
-least ``min_probability``; then the utterance is parsed again as that intent).
+least ``min_probability``; then the utterance is parsed again as that intent). One exception: the
+classifier never turns an utterance into a confirmation the rules did not find. A false "yes" is the
+costliest error the assistant can make (it shows work as done that is not); in the live evaluation a
+garbled transcript after a confirmation request ("work to step in my arm", probability 0.51) became
+one, and step after step was shown done on it. Likewise it never reads a confirmation or a
+correction the rules found as nothing ("unknown"): "no, that is wrong", heard as "no, nothing wrong",
+is still the operator's no.
 
 Features, in order: the L2-normalised 384-d embedding, then ``cue_weight`` times five cues from the
 rules' sentence analysis - "is a question" and the statement's polarity one-hot (positive, negative,

@@ -260,6 +260,8 @@ class IntentParser:
     With a classifier (:mod:`assistant.speech.intents.classifier`) the rules' intent stands unless
     the classifier names another intent with probability >= ``config.classifier_min_probability``;
     the utterance is then parsed again as that intent, so the slots still come from the KB's words.
+    The classifier never makes a confirmation the rules did not find, and never reads a confirmation
+    or correction the rules found as nothing (the classifier module says why).
     An utterance the rules ask back about keeps the question: the classifier knows no slots.
     """
 
@@ -322,6 +324,14 @@ class IntentParser:
         ((label, p),) = self.classifier.classify([text], self.sentence_cues(text)[None, :])
         ruled = "removal" if intent.name == "correct" and intent.removal else intent.name
         if label == ruled or p < self.config.classifier_min_probability:
+            return intent
+        if label == "confirm":
+            # never a confirmation the rules did not find: a false "yes" shows work as done that is
+            # not (in the live evaluation a garbled transcript after a confirmation request was one)
+            return intent
+        if label == "unknown" and ruled in ("confirm", "correct", "removal"):
+            # never drop what the operator said about the work: "no, that is wrong", heard as "no,
+            # nothing wrong", is still a no (read as nothing, a false support showed instead)
             return intent
         return self._parse(text, context, forced=(label, 0.9 * p))
 

@@ -21,7 +21,13 @@ from assistant.perception import (
     int8_graph_problem,
     quantize_detector,
 )
-from assistant.perception._quantize import WEIGHTS_SHA_KEY, graph_weights_sha256, weights_sha256
+from assistant.perception._quantize import (
+    FLOAT_HEAD_KEY,
+    WEIGHTS_SHA_KEY,
+    graph_weights_sha256,
+    head_nodes,
+    weights_sha256,
+)
 from assistant.vision import resolve_precision
 from tests.assistant.perception.rendered import render
 
@@ -65,6 +71,18 @@ def test_the_shipped_int8_graph_was_quantized_from_the_shipped_weights() -> None
     assert graph_weights_sha256(graph) == weights_sha256(DEFAULT_WEIGHTS)  # re-quantize after retraining
     assert int8_graph_problem(DEFAULT_WEIGHTS) is None
     assert graph.stat().st_size < DEFAULT_WEIGHTS.stat().st_size
+
+
+def test_the_shipped_graph_keeps_the_detection_head_in_float32() -> None:
+    model = onnx.load(str(int8_graph_path(DEFAULT_WEIGHTS)))
+    meta = {p.key: p.value for p in model.metadata_props}
+    assert meta[FLOAT_HEAD_KEY] == "true"
+    dequantized = {n.output[0] for n in model.graph.node if n.op_type == "DequantizeLinear"}
+    convs = [n for n in model.graph.node if n.op_type == "Conv"]
+    head = set(head_nodes(model))
+    assert head and all("/model.23/" in name for name in head)  # the last module only
+    for conv in convs:  # a quantized conv reads a dequantized weight; a float one its initializer
+        assert (conv.input[1] in dequantized) == (conv.name not in head), conv.name
 
 
 def test_int8_detections_agree_with_float32(frames: list[np.ndarray]) -> None:

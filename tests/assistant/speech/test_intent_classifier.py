@@ -187,3 +187,32 @@ def test_service_refuses_to_start_with_a_bad_head(tmp_path: Path) -> None:
         assert off.intent_classifier is None
     finally:
         off.close()
+
+
+def test_the_classifier_never_makes_a_confirmation_the_rules_did_not_find() -> None:
+    asked = {"asked_claim": "housing_placed", "pending": ["housing_placed"], "current_step": "S1"}
+    classifier = IntentClassifier(StubEncoder(), head_for("confirm", 0.99))
+    parser = IntentParser(KB, classifier=classifier)
+    for text in ("work to step in my arm", "thank you"):  # a garbled transcript, a courtesy
+        assert IntentParser(KB).parse(text, asked).name != "confirm"
+        assert parser.parse(text, asked).name != "confirm"
+    assert parser.parse("yes, done", asked).name == "confirm"  # the rules' own yes stands
+
+
+def test_shipped_classifier_reads_courtesies_as_nothing(shipped: IntentClassifier) -> None:
+    asked = {"asked_claim": "housing_placed", "pending": ["housing_placed"], "current_step": "S1"}
+    parser = IntentParser(KB, classifier=shipped)
+    for text in ("thank you", "great, thanks", "work to step in my arm"):
+        assert parser.parse(text, asked).name not in ("confirm", "correct")
+
+
+def test_the_classifier_never_reads_an_operators_no_as_nothing() -> None:
+    asked = {"asked_claim": "small_gear_inserted", "pending": ["small_gear_inserted"], "current_step": "S2"}
+    text = "No, nothing wrong"  # "No, that is wrong." as the recogniser heard it in a live session
+    rules = IntentParser(KB).parse(text, asked)
+    assert rules.name == "correct"
+    classifier = IntentClassifier(StubEncoder(), head_for("unknown", 0.99, other="history"))
+    got = IntentParser(KB, classifier=classifier).parse(text, asked)
+    assert got.name == "correct" and got.slots.claim == "small_gear_inserted"
+    # off-topic talk the rules mistook for a question is still the classifier's to fix
+    assert IntentParser(KB, classifier=classifier).parse("has anyone seen my phone?").name == "unknown"
