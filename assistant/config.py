@@ -74,7 +74,7 @@ class SpeechSettings(_Section):
 
 class IntentSettings(_Section):
     # A learned second opinion on the intent name beside the rules (assistant.speech.intents.classifier):
-    # on phrasings written apart from both, intent accuracy 0.907 / 0.880 with it, 0.842 / 0.825
+    # on phrasings written apart from both, intent accuracy 0.878 / 0.856 with it, 0.823 / 0.815
     # without (gearbox / bearing_block). Off: the rules alone, no sentence encoder loaded.
     classifier: bool = True
     head: str | None = None  # None -> the shipped head
