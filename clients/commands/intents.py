@@ -7,20 +7,17 @@ looks). Exit 2 for a bad argument, 1 when the head cannot be written.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-from typing import NoReturn
 
 import typer
 
+from clients.commands._output import EXIT_USAGE, fail
+from clients.commands._task import task_file
+
 app = typer.Typer(help="The intent classifier beside the rule parser.", no_args_is_help=True)
 
-_SHIPPED = ("gearbox", "bearing_block")
-
-
-def _fail(message: str, code: int) -> NoReturn:
-    print(f"error: {message}", file=sys.stderr)
-    raise typer.Exit(code)
+# The shipped KBs, in the order the shipped head was trained on (the fit follows the row order).
+_DEFAULT_TASKS = ("gearbox", "bearing_block")
 
 
 @app.command("train")
@@ -33,26 +30,29 @@ def train(
 ) -> None:
     """Fit the head on dev paraphrases and write it (and its sidecar)."""
     from assistant.speech.intents import IntentClassifierError, MiniLMEncoder, shipped_head_path
-    from clients.commands.evaluate_intents import _load
     from clients.intents_eval.training import HeadTrainingConfig, train_head
+    from kb import KBValidationError, load_kb
 
     try:
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
         config = HeadTrainingConfig(seeds=seed_list)
     except ValueError as exc:
-        _fail(f"bad --seeds {seeds!r}: {exc}", 2)
+        fail(f"bad --seeds {seeds!r}: {exc}", EXIT_USAGE)
     target = out or shipped_head_path()
     if target.suffix != ".npz":
-        _fail(f"{target}: the head file must end in .npz", 2)
-    kbs = [_load(t) for t in (task or _SHIPPED)]
+        fail(f"{target}: the head file must end in .npz", EXIT_USAGE)
+    try:
+        kbs = [load_kb(task_file(t)) for t in (task or _DEFAULT_TASKS)]
+    except (KBValidationError, OSError) as exc:
+        fail(exc, EXIT_USAGE)
     try:
         head = train_head(kbs, MiniLMEncoder(), config)
     except IntentClassifierError as exc:
-        _fail(str(exc).splitlines()[0], 2)
+        fail(exc, EXIT_USAGE)
     try:
         head.save(target)
     except OSError as exc:
-        _fail(f"{target}: cannot write: {exc.strerror or exc}", 1)
+        fail(f"{target}: cannot write: {exc.strerror or exc}")
     info = head.info or {}
     print(
         f"wrote {target}: {len(head.classes)} intents, {info.get('utterances')} dev utterances, "

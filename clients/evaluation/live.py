@@ -143,13 +143,18 @@ def rescore_run(
 
     kb = load_kb(task or shipped_task("gearbox"))
     doc = json.loads((Path(run) / "live.json").read_text())
+    classifier = None
+    if options.intent_classifier:  # one encoder for every replayed trace
+        from assistant.speech.intents import IntentClassifier
+
+        classifier = IntentClassifier.shipped(options.intent_head)
     out.mkdir(parents=True, exist_ok=True)
     scores: list[SessionScore] = []
     traces: dict[str, Path] = {}
     for name, row in doc["sessions"].items():
         log(f"replaying {name}")
         new = out / "traces" / f"{name}.mcap"
-        replay_recording(load_recording(Path(row["trace"])), kb, new, options)
+        replay_recording(load_recording(Path(row["trace"])), kb, new, options, classifier=classifier)
         traces[name] = new
         folder = Path(run) / "sim" / name
         scores.append(score_trace(new, folder, kb, name, out / "timelines" / f"{name}.png"))

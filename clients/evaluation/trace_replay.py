@@ -232,8 +232,12 @@ def replay_recording(
     out: Path,
     options: ReplayOptions | None = None,
     progress: Callable[[int], None] | None = None,
+    classifier: Any = None,
 ) -> ReplayResult:
-    """Run the assistant over a recording and write the new trace to ``out`` (replaced if present)."""
+    """Run the assistant over a recording and write the new trace to ``out`` (replaced if present).
+
+    ``classifier``: an ``IntentClassifier`` to share across replays (with ``options.intent_classifier``;
+    None loads ``options.intent_head``, or the shipped head, for this replay)."""
     options = options or ReplayOptions()
     started = time.perf_counter()
     if not rec.frames:
@@ -253,8 +257,9 @@ def replay_recording(
     writer = TraceWriter(TraceConfig(directory=tmp_dir), session, info)
     emit = _Out(writer, session)
     engine = ReasoningEngine(kb, options.reasoning, t0=t0 / 1e9)
-    classifier = None
-    if options.intent_classifier:
+    if not options.intent_classifier:
+        classifier = None
+    elif classifier is None:
         from assistant.speech.intents import IntentClassifier
 
         classifier = IntentClassifier.shipped(options.intent_head)

@@ -114,8 +114,8 @@ def score(
 ) -> SplitReport:
     parser = parser or IntentParser(kb)
     report = SplitReport(kb.task, split, seed)
-    for case in cases:
-        intent = parser.parse(case.text, case.context)
+    intents = parser.parse_many([(case.text, case.context) for case in cases])  # one encoder batch
+    for case, intent in zip(cases, intents, strict=True):
         got = {
             "part": intent.slots.part,
             "claim": intent.slots.claim,

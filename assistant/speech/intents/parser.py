@@ -28,7 +28,7 @@ removal, while "yes" followed by a negation ("yes, it is not in") is asked back.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -299,9 +299,30 @@ class IntentParser:
     # -- parsing -----------------------------------------------------------------------------------
     def parse(self, text: str, context: IntentContext | Mapping[str, Any] | None = None) -> Intent:
         """Parse one utterance; ``context`` may be an :class:`IntentContext` or the engine's dict."""
-        intent = self._parse(text, context)
-        if self.classifier is not None and not intent.clarify and normalize(text):
-            intent = self._second_opinion(text, context, intent)
+        return self.parse_many([(text, context)])[0]
+
+    def parse_many(
+        self, items: Sequence[tuple[str, IntentContext | Mapping[str, Any] | None]]
+    ) -> list[Intent]:
+        """:meth:`parse` for many (text, context) pairs, the classifier's encoder run once for all."""
+        ruled = [self._parse(text, context) for text, context in items]
+        asks = [
+            i
+            for i, ((text, _), r) in enumerate(zip(items, ruled, strict=True))
+            if self._opinion_wanted(text, r)
+        ]
+        if self.classifier is not None and asks:
+            texts = [items[i][0] for i in asks]
+            cues = np.stack([self.sentence_cues(t) for t in texts])
+            for i, (label, p) in zip(asks, self.classifier.classify(texts, cues), strict=True):
+                ruled[i] = self._second_opinion(items[i][0], items[i][1], ruled[i], label, p)
+        return [self._split_negative(text, intent) for (text, _), intent in zip(items, ruled, strict=True)]
+
+    def _opinion_wanted(self, text: str, intent: Intent) -> bool:
+        return self.classifier is not None and not intent.clarify and bool(normalize(text))
+
+    @staticmethod
+    def _split_negative(text: str, intent: Intent) -> Intent:
         if intent.name == "confirm" and not intent.clarify and _has_phrase(normalize(text), _SPLIT_NEGATIVES):
             # "in correctly" is how the recogniser writes "incorrectly": never act on it as a yes
             return Intent(
@@ -318,10 +339,13 @@ class IntentParser:
         return cue_vector(u.question, polarity(u.stated, self.terms.part_words) if u.stated else "positive")
 
     def _second_opinion(
-        self, text: str, context: IntentContext | Mapping[str, Any] | None, intent: Intent
+        self,
+        text: str,
+        context: IntentContext | Mapping[str, Any] | None,
+        intent: Intent,
+        label: str,
+        p: float,
     ) -> Intent:
-        assert self.classifier is not None
-        ((label, p),) = self.classifier.classify([text], self.sentence_cues(text)[None, :])
         ruled = "removal" if intent.name == "correct" and intent.removal else intent.name
         if label == ruled or p < self.config.classifier_min_probability:
             return intent
