@@ -37,6 +37,7 @@ class Utterance:
     source: Literal["voice", "text"]
     t_ns: int  # capture clock: end of speech, or the estimate when a query was typed
     timing: ResponseTiming = field(default_factory=ResponseTiming)
+    start_ns: int | None = None  # capture clock: start of speech (None when typed)
 
 
 class DialogueProcessor:
@@ -70,7 +71,8 @@ class DialogueProcessor:
 
     async def _utterance(self, u: Utterance) -> None:
         self.trace.record(Topic.DIALOGUE_LOG, LogLine(t_ns=u.t_ns, name="operator", message=u.text), u.t_ns)
-        intent = self.intents.parse(u.text, self.engine.intent_context())
+        started = u.start_ns / 1e9 if u.start_ns is not None else None
+        intent = self.intents.parse(u.text, self.engine.intent_context(started))
         event = await self.events.emit(
             IntentEvent,
             utterance_id=u.utterance_id,
@@ -81,7 +83,7 @@ class DialogueProcessor:
         )
         self.trace.record(Topic.DIALOGUE_INTENT, event, u.t_ns)
         labels_before = len(self.engine.memory.validity_labels)
-        response = self.engine.on_intent(intent, u.t_ns / 1e9)
+        response = self.engine.on_intent(intent, u.t_ns / 1e9, started)
         self._trace_labels(labels_before, u.source, u.utterance_id, u.text, u.t_ns)
         self.recorder.drain(LabelContext(u.source, u.utterance_id, u.t_ns))
         if intent.name == "request_check" and response.claim and not response.asserted:

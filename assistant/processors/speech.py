@@ -132,6 +132,7 @@ class SpeechProcessor:
         _, stopped = self.ledger.finish(event.utterance_id)
         timing = ResponseTiming(time.monotonic(), stopped, event.latency_ms)
         if event.text.strip():
-            await self.dialogue.process_input(Utterance(uid, event.text, "voice", end_ns, timing))
+            start_ns = min(event.start_ns, end_ns)
+            await self.dialogue.process_input(Utterance(uid, event.text, "voice", end_ns, timing, start_ns))
         else:
             await self.responses.send(Response(NOT_CAUGHT, "answer"), uid, timing)

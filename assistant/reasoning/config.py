@@ -154,6 +154,11 @@ class ReasoningConfig(_Config):
     confirm_dwell_s: float = Field(default=2.0, ge=0.0)
     # Label confidence rho of a button press or an annotation (speech uses the intent's confidence).
     explicit_label_confidence: float = Field(default=1.0, gt=0.0, le=1.0)
+    # A bare "yes" / "no" answers a confirmation request the operator heard at most this long before
+    # beginning to speak, and a bare "no, that is wrong" retorts the response heard at most
+    # reply_window_s before (ReasoningEngine._open_question / _last_heard_claim).
+    answer_window_s: float = Field(default=10.0, gt=0.0)
+    reply_window_s: float = Field(default=3.0, gt=0.0)
 
     @classmethod
     def live(cls) -> Self:

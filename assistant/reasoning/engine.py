@@ -22,6 +22,7 @@ The live service and the annotation replay drive this same object; it does no I/
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from types import MappingProxyType
@@ -46,6 +47,15 @@ _HELD_REASON = {
     ClaimState.INSUFFICIENT: VerdictReason.WEAK,
 }
 _LABEL_SOURCES = ("confirmation", "correction", "annotation", "robot")
+
+
+@dataclass(frozen=True, slots=True)
+class _Said:
+    """One response on the session clock: when it was made, its claim, whether it asked to confirm."""
+
+    t: float
+    claim: str | None
+    request: bool
 
 
 class UnknownClaimError(KeyError):
@@ -107,6 +117,7 @@ class ReasoningEngine:
         self.last_response: Response | None = None
         self.asked_claim: str | None = None
         self.last_claim: str | None = None  # the claim the last response was about
+        self._said_log: deque[_Said] = deque(maxlen=16)  # recent responses, for what the operator heard
         self._pending_since: dict[str, float] = {}
         self._asked: set[str] = set()
         self._smoothed: set[str] = set()
@@ -152,12 +163,15 @@ class ReasoningEngine:
             completed_steps=tuple(m.completed_steps()),
         )
 
-    def intent_context(self) -> dict[str, object]:
-        """What the intent parser needs to resolve "yes, it is" against the dialogue."""
+    def intent_context(self, started: float | None = None) -> dict[str, object]:
+        """What the intent parser needs to resolve "yes, it is" against the dialogue.
+
+        ``started``: when the operator began speaking (session clock); the dialogue is what had been
+        said by then (``_heard``)."""
         return {
             "pending": self.pending(),
-            "asked_claim": self._open_question(),
-            "last_claim": self.last_claim,
+            "asked_claim": self._open_question(started),
+            "last_claim": self._last_heard_claim(started),
             "current_step": self.current_step(),
         }
 
@@ -290,23 +304,55 @@ class ReasoningEngine:
         return None
 
     # -- dialogue ----------------------------------------------------------------------------------
-    def _open_question(self) -> str | None:
-        """The claim of the confirmation request the operator may be answering: still insufficient,
-        and not superseded by a later response about another claim ("check this: the large gear..."
-        after "is the small gear in?" makes "no, that is wrong" about the large gear)."""
-        asked = self.asked_claim
-        if asked is None or self.memory.state(asked) != ClaimState.INSUFFICIENT:
-            return None
-        if self.last_claim is not None and self.last_claim != asked:
-            return None
-        return asked
+    def _heard(self, started: float | None) -> tuple[float, list[_Said]]:
+        """The responses the operator could have heard before speaking, and the reference time.
 
-    def resolve_claim(self, part: str | None, *, correcting: bool = False) -> str | None:
+        A response made after the operator began speaking cannot be what the utterance answers
+        ("no, that is wrong" begun before "step 1 is done" was said is not about step 1). Without a
+        start time (typed text, an old caller) the reference is the engine's clock.
+        """
+        ref = self.t if started is None else started
+        return ref, [s for s in self._said_log if s.t <= ref]
+
+    def _open_question(self, started: float | None = None) -> str | None:
+        """The claim of the confirmation request the operator may be answering: heard before the
+        operator began, at most ``answer_window_s`` earlier, still insufficient, and not superseded
+        by a later heard response about another claim ("check this: the large gear..." after "is
+        the small gear in?" makes "no, that is wrong" about the large gear)."""
+        ref, heard = self._heard(started)
+        for i in range(len(heard) - 1, -1, -1):
+            said = heard[i]
+            if not said.request:
+                continue
+            if ref - said.t > self.config.answer_window_s:
+                return None
+            asked = said.claim
+            if asked is None or self.memory.state(asked) != ClaimState.INSUFFICIENT:
+                return None
+            if any(later.claim is not None and later.claim != asked for later in heard[i + 1 :]):
+                return None
+            return asked
+        return None
+
+    def _last_heard_claim(self, started: float | None = None) -> str | None:
+        """The claim of the last response heard at most ``reply_window_s`` before the operator began
+        (a bare "no, that is wrong" retorts what was just said, not something said long before)."""
+        ref, heard = self._heard(started)
+        for said in reversed(heard):
+            if said.claim is not None:
+                return said.claim if ref - said.t <= self.config.reply_window_s else None
+        return None
+
+    def resolve_claim(
+        self, part: str | None, *, correcting: bool = False, started: float | None = None
+    ) -> str | None:
         """The step claim a confirmation or correction is about: the part named, else the dialogue.
 
-        Without a part: the claim the assistant asked about (unless a later response was about another
-        claim), then (for a correction) the claim the last response was about ("no, that is wrong"),
-        then the only pending claim of the current step, then the current step's only claim.
+        Without a part: the claim the assistant asked about (``_open_question``), then (for a
+        correction) the claim of the response just heard ("no, that is wrong", ``_last_heard_claim``),
+        then the only pending claim of the current step, then - when the current step has nothing
+        pending (the operator has moved on before the proposal did) - the only pending claim of the
+        first step in KB order that has any, then the current step's only claim.
         """
         pending = self.pending()
         if part is not None:
@@ -314,20 +360,27 @@ class ReasoningEngine:
             if len(cands) > 1:
                 cands = [c for c in cands if c in pending] or cands[:1]
             return cands[0] if cands else None
-        asked = self._open_question()
+        asked = self._open_question(started)
         if asked is not None:
             return asked
-        if correcting and self.last_claim is not None and self.memory.tracks(self.last_claim):
-            return self.last_claim
+        last = self._last_heard_claim(started) if correcting else None
+        if last is not None and self.memory.tracks(last):
+            return last
         current = self.current_step()
         in_step = [c for c in pending if current is None or c in self.kb.step(current).claims]
         if len(in_step) == 1:
             return in_step[0]
+        if not in_step and current is not None:
+            for sid in self.kb.step_order():
+                first = [c for c in self.kb.step(sid).claims if c in pending]
+                if first:
+                    return first[0] if len(first) == 1 else None
         if current is not None and len(self.kb.step(current).claims) == 1:
             return self.kb.step(current).claims[0]
         return None
 
-    def on_intent(self, intent: IntentLike, t: float) -> Response:
+    def on_intent(self, intent: IntentLike, t: float, started: float | None = None) -> Response:
+        """Answer an utterance that ended at ``t`` and began at ``started`` (session clock)."""
         self._clock(t)
         name = intent.name
         if name == "repeat":
@@ -338,10 +391,12 @@ class ReasoningEngine:
             question = getattr(intent, "question", None) or "Sorry, which part do you mean?"
             response = self.responder.clarify(question, tuple(getattr(intent, "options", ()) or ()), name)
         elif name == "request_check":
-            claim = intent.slots.claim or self.resolve_claim(intent.slots.part)
+            claim = intent.slots.claim or self.resolve_claim(intent.slots.part, started=started)
             response = self.responder.check_request(claim, self.view())
         elif name in ("confirm", "correct"):
-            claim = intent.slots.claim or self.resolve_claim(intent.slots.part, correcting=name == "correct")
+            claim = intent.slots.claim or self.resolve_claim(
+                intent.slots.part, correcting=name == "correct", started=started
+            )
             response = self._label(
                 claim, name == "confirm", max(0.05, min(1.0, intent.confidence)), t, name, intent
             )
@@ -384,6 +439,7 @@ class ReasoningEngine:
         self.last_response = response
         if response.claim is not None:
             self.last_claim = response.claim
+        self._said_log.append(_Said(self.t, response.claim, response.kind == "confirm_request"))
 
     def _label(
         self,

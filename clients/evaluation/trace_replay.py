@@ -299,11 +299,12 @@ def replay_recording(
     def hear(u: Utterance) -> None:
         emit.event(Topic.SPEECH_TRANSCRIPT, TranscriptFinalEvent, u.end_ns, utterance_id=u.uid, text=u.text,
                    t_start_ns=u.start_ns, t_end_ns=u.end_ns)  # fmt: skip
-        intent = parser.parse(u.text, engine.intent_context())
+        started = min(u.start_ns, u.end_ns) / 1e9
+        intent = parser.parse(u.text, engine.intent_context(started))
         emit.event(Topic.DIALOGUE_INTENT, IntentEvent, u.end_ns, utterance_id=u.uid, name=intent.name,
                    slots=IntentSlots(part=intent.slots.part, claim=intent.slots.claim, step=intent.slots.step),
                    confidence=float(min(1.0, max(0.0, intent.confidence))), text=u.text)  # fmt: skip
-        response = engine.on_intent(intent, u.end_ns / 1e9)
+        response = engine.on_intent(intent, u.end_ns / 1e9, started)
         respond(response, u.uid, u.end_ns)
         if response.claim and response.kind != "confirm_request":
             publish_claims(u.end_ns, None, None if not shown else set(shown))

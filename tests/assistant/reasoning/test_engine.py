@@ -335,3 +335,51 @@ def test_live_preset_verifies_every_claim_and_shows_memory() -> None:
     t = _frames(memory_only, 0.0, 12, both)
     _frames(memory_only, t, 15, holding(kb, "housing_placed"))
     assert memory_only.shown_state("small_gear_inserted") == S
+
+
+def _housing_done(engine: ReasoningEngine) -> float:
+    """Frames until step 1 is announced done; returns the time of that announcement."""
+    kb = engine.kb
+    for i in range(40):
+        t = i * 0.2
+        update = engine.on_evidence(evidence(t, holding(kb, "housing_placed")))
+        if any(r.kind == "guidance" for r in update.responses):
+            return t
+    raise AssertionError("step 1 was never announced done")
+
+
+@pytest.mark.parametrize(
+    ("start_offset", "bound"),
+    [(-0.5, "small_gear_inserted"), (0.5, "housing_placed"), (4.0, "small_gear_inserted")],
+)  # fmt: skip
+def test_a_bare_correction_is_about_what_the_operator_had_heard_when_speaking_began(
+    start_offset: float, bound: str
+) -> None:
+    """Begun before "step 1 is done" was said, "no, that is wrong" is about the work at hand (the
+    small gear), not the announcement; begun just after it, it retorts the announcement; begun long
+    after (past reply_window_s), it is about the work at hand again."""
+    engine = ReasoningEngine(gearbox())
+    done = _housing_done(engine)
+    started = done + start_offset
+    intent = IntentParser(engine.kb).parse("No, that is wrong.", engine.intent_context(started))
+    engine.on_intent(intent, started + 1.2, started)
+    other = ({"housing_placed", "small_gear_inserted"} - {bound}).pop()
+    assert engine.memory.state(bound) == C
+    assert engine.memory.state(other) == (S if other == "housing_placed" else INS)
+
+
+def test_a_confirmation_request_made_after_the_operator_began_is_not_what_they_answer() -> None:
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    weak = {"small_gear_inserted": {"identity_disambiguation": (0.9, 0.9), "insertion": (0.1, 0.5)}}
+    asked_at = None
+    for i in range(15):
+        update = engine.on_evidence(evidence(i * 0.25, weak))
+        if any(r.kind == "confirm_request" for r in update.responses):
+            asked_at = i * 0.25
+    assert asked_at is not None
+    assert engine.intent_context(asked_at - 0.5)["asked_claim"] is None
+    assert engine.intent_context(asked_at + 0.5)["asked_claim"] == "small_gear_inserted"
+    late = asked_at + engine.config.answer_window_s + 1.0
+    assert engine.intent_context(late)["asked_claim"] is None  # too long ago to be answered by a bare yes
