@@ -20,11 +20,11 @@ from pydantic import BaseModel, ConfigDict, Field
 from assistant.perception._errors import PerceptionError
 from assistant.perception.detector import Detector, DetectorConfig
 from assistant.perception.geometry import GeometryProvider
-from assistant.perception.roles import claim_role_evidence
+from assistant.perception.roles import Absence, claim_role_evidence, slot_occupied
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
 from kb import TaskKB
-from protocols import CameraGeometry, Detection, Evidence
+from protocols import CameraGeometry, Detection, Evidence, TrackState
 
 __all__ = ["PerceptionConfig", "PerceptionPipeline", "layout_embedding"]
 
@@ -41,6 +41,12 @@ class PerceptionConfig(BaseModel):
     # does not stand for the part in the slot (on the tuning sessions, seeds 100-104: false
     # contradiction 0.026 -> 0.000, one false "it looks more like the look-alike" warning gone).
     slot_near_target: bool = True
+    # roles.py, absence: a clearly seen target with no part of the claim's family near it observes
+    # the claim's relation roles against it (score = weight x target confidence); 0 turns it off.
+    # A part seen near its target counts as hidden, not absent, for absence_memory_s after (None:
+    # until the part itself is seen away from its target).
+    absence_weight: float = Field(default=1.0, ge=0.0, le=1.0)
+    absence_memory_s: float | None = Field(default=3.0, ge=0.0)
 
 
 def layout_embedding(
@@ -88,6 +94,7 @@ class PerceptionPipeline:
         self.identity = IdentityAccumulator(self.detector.names, self.config.tracker.identity_keep)
         self.geometry = geometry
         self._frame = 0
+        self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
         self._pairs: list[tuple[str, str]] = []
         for c in kb.claims:
             part, target = c.entities.get("part"), c.entities.get("target")
@@ -98,9 +105,33 @@ class PerceptionPipeline:
 
     def reset(self) -> None:
         self._frame = 0
+        self._in_slot.clear()
         if self.tracker is not None:
             self.tracker.reset()
         self.identity.reset()
+
+    def _absence(
+        self, claim_id: str, dets: list[Detection], tracks: list[TrackState], t_ns: int
+    ) -> Absence | None:
+        """The absence cue of one claim on this frame (``roles.py``): the part counts as hidden
+        while it was seen in its slot (a detection or a lost track near the target) within
+        ``absence_memory_s``, or - with no memory limit - until the part itself (not a look-alike)
+        is seen away from its target."""
+        weight = self.config.absence_weight
+        if weight <= 0:
+            return None
+        occupied = slot_occupied(self.kb, claim_id, [*dets, *(t for t in tracks if t.lost > 0)])
+        if occupied:
+            self._in_slot[claim_id] = t_ns
+        memory = self.config.absence_memory_s
+        seen = self._in_slot.get(claim_id)
+        if seen is not None and memory is None and occupied is False:
+            part = self.kb.claim(claim_id).entities.get("part")
+            if any(d.label == part and d.confidence >= 0.5 for d in dets):
+                seen = self._in_slot.pop(claim_id)  # seen away from its target: moved, not hidden
+                seen = None
+        recent = seen is not None and (memory is None or (t_ns - seen) / 1e9 <= memory)
+        return Absence(weight=weight, recent=recent)
 
     def process(
         self,
@@ -135,7 +166,12 @@ class PerceptionPipeline:
         if unknown:
             raise PerceptionError("unknown_claim", f"claims not in task {self.kb.task!r}: {unknown}")
         near = self.config.slot_near_target
-        claim_ev = {cid: claim_role_evidence(self.kb, cid, dets, slot_near_target=near) for cid in wanted}
+        claim_ev = {
+            cid: claim_role_evidence(
+                self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, tracks, t_ns)
+            )
+            for cid in wanted
+        }
         h, w = rgb.shape[:2]
         lost = sum(1 for t in tracks if t.lost > 0)
         occlusion = lost / len(tracks) if tracks else 0.0

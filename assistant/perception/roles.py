@@ -22,20 +22,41 @@ stand for the part in the slot): the slot is the family detection with the highe
 When even that detection is far from the target (near < ``FAR_NEAR``) it is not in the slot: its
 identity says nothing about the slot (identity roles unobserved), and its relation cues count only
 as much as it is the claim's own part (score x the part's share of the family probability).
+
+Absence (``absence`` given, claims with a target): a target seen clearly (confidence >=
+``ABSENCE_MIN_TARGET``) with no detection of the part's family near it is evidence that the part is
+not in its slot - the housing with no cover on it shows the cover is not seated, which the frame
+decides as surely as a cover seen on the table. Unless the caller says the part was near the target
+a moment ago (``Absence.recent``: it may be hidden behind a hand, not gone - occlusion must give
+insufficient, never contradicted), the relation roles are observed against the claim: score =
+``Absence.weight`` x the target's confidence, support 0 (a gap role: the rim shows no seated part).
+Identity roles stay unobserved: nothing in the slot says nothing about who would be in it. A part
+that a later step puts on the same target, seen on it, may hide the slot (a seated cover hides the
+gears under it): then there is no absence cue.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 from assistant.perception.scene_graph import relation_scores
 from kb import TaskKB
-from protocols import ClaimEvidence, Detection, RoleEvidence
+from protocols import ClaimEvidence, Detection, RoleEvidence, TrackState
 
-__all__ = ["claim_role_evidence", "part_family"]
+__all__ = ["ABSENCE_MIN_TARGET", "Absence", "claim_role_evidence", "part_family", "slot_occupied"]
 
 _UNOBSERVED = RoleEvidence(score=0.0, support=0.5)
 FAR_NEAR = 0.35  # near-belief below which a detection is not in the target's slot
+ABSENCE_MIN_TARGET = 0.6  # target confidence from which an empty slot counts as seen empty
+
+
+@dataclass(frozen=True, slots=True)
+class Absence:
+    """How much a clearly seen, empty slot counts (module docstring: absence)."""
+
+    weight: float = 1.0
+    recent: bool = False  # the part was near the target a moment ago: hidden, not known absent
 
 
 def part_family(kb: TaskKB, part_id: str) -> list[str]:
@@ -78,8 +99,45 @@ def _family_probs(det: Detection, family: list[str]) -> tuple[float, float]:
     return own, twin
 
 
+def _covered(kb: TaskKB, claim_id: str, detections: list[Detection], tgt: Detection) -> bool:
+    """A part that a later step puts on the same target is seen on it: it may hide this claim's part
+    (a seated cover hides the gears under it), so the empty slot is not seen."""
+    step = kb.step_of_claim(claim_id)
+    target = kb.claim(claim_id).entities.get("target")
+    if step is None or target is None:
+        return False
+    order = kb.step_order()
+    later: set[str] = set()
+    for sid in order[order.index(step.id) + 1 :]:
+        for cid in kb.step(sid).claims:
+            entities = kb.claim(cid).entities
+            if entities.get("target") == target and entities.get("part"):
+                later.update(part_family(kb, entities["part"]))
+    return any(d.label in later and relation_scores(d.box, tgt.box)["near"] >= FAR_NEAR for d in detections)
+
+
+def slot_occupied(kb: TaskKB, claim_id: str, boxes: Iterable[Detection | TrackState]) -> bool | None:
+    """Whether a box of the claim's part family lies near its target's best detection (None: the
+    claim has no target or the target is not seen)."""
+    claim = kb.claim(claim_id)
+    part, target = claim.entities.get("part"), claim.entities.get("target")
+    if part is None or target is None:
+        return None
+    boxes = list(boxes)
+    tgt = _best([b for b in boxes if isinstance(b, Detection)], part_family(kb, target))
+    if tgt is None:
+        return None
+    family = set(part_family(kb, part))
+    return any(b.label in family and relation_scores(b.box, tgt.box)["near"] >= FAR_NEAR for b in boxes)
+
+
 def claim_role_evidence(
-    kb: TaskKB, claim_id: str, detections: list[Detection], *, slot_near_target: bool = False
+    kb: TaskKB,
+    claim_id: str,
+    detections: list[Detection],
+    *,
+    slot_near_target: bool = False,
+    absence: Absence | None = None,
 ) -> ClaimEvidence:
     """Role evidence for every role of one claim."""
     claim = kb.claim(claim_id)
@@ -93,6 +151,20 @@ def claim_role_evidence(
     slot = _slot(detections, family, tgt) if slot_near_target else _best(detections, family)
     rel = relation_scores(slot.box, tgt.box) if slot is not None and tgt is not None else None
     far = slot_near_target and rel is not None and rel["near"] < FAR_NEAR
+    if (
+        absence is not None
+        and not absence.recent
+        and tgt is not None
+        and tgt.confidence >= ABSENCE_MIN_TARGET
+        and (slot is None or far)
+        and not _covered(kb, claim_id, detections, tgt)
+    ):
+        empty = RoleEvidence(score=_clip(absence.weight * tgt.confidence), support=0.0)
+        for role in claim.roles():
+            cue = kb.role_cues.get(role)
+            relation = cue is not None and cue not in ("identity", "identity_margin", "presence")
+            roles[role] = empty if relation else _UNOBSERVED
+        return ClaimEvidence(roles=roles)
     for role in claim.roles():
         cue = kb.role_cues.get(role)
         if slot is None or cue is None:

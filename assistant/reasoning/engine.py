@@ -307,12 +307,14 @@ class ReasoningEngine:
     def _heard(self, started: float | None) -> tuple[float, list[_Said]]:
         """The responses the operator could have heard before speaking, and the reference time.
 
-        A response made after the operator began speaking cannot be what the utterance answers
-        ("no, that is wrong" begun before "step 1 is done" was said is not about step 1). Without a
-        start time (typed text, an old caller) the reference is the engine's clock.
+        A response made after the operator began speaking - or less than ``reaction_s`` before, too
+        soon to have been heard and answered - cannot be what the utterance answers ("no, that is
+        wrong" begun before "step 1 is done" was said is not about step 1). Without a start time
+        (typed text, an old caller) the reference is the engine's clock and every response counts.
         """
         ref = self.t if started is None else started
-        return ref, [s for s in self._said_log if s.t <= ref]
+        lag = 0.0 if started is None else self.config.reaction_s
+        return ref, [s for s in self._said_log if s.t + lag <= ref]
 
     def _open_question(self, started: float | None = None) -> str | None:
         """The claim of the confirmation request the operator may be answering: heard before the
@@ -351,8 +353,8 @@ class ReasoningEngine:
         Without a part: the claim the assistant asked about (``_open_question``), then (for a
         correction) the claim of the response just heard ("no, that is wrong", ``_last_heard_claim``),
         then the only pending claim of the current step, then - when the current step has nothing
-        pending (the operator has moved on before the proposal did) - the only pending claim of the
-        first step in KB order that has any, then the current step's only claim.
+        pending (the operator has moved on before the proposal did) - the only claim not yet
+        supported of the first open step in KB order, then the current step's only claim.
         """
         pending = self.pending()
         if part is not None:
@@ -370,11 +372,18 @@ class ReasoningEngine:
         in_step = [c for c in pending if current is None or c in self.kb.step(current).claims]
         if len(in_step) == 1:
             return in_step[0]
-        if not in_step and current is not None:
-            for sid in self.kb.step_order():
-                first = [c for c in self.kb.step(sid).claims if c in pending]
-                if first:
-                    return first[0] if len(first) == 1 else None
+        if (
+            not in_step
+            and current is not None
+            and not any(c in pending for c in self.kb.step(current).claims)
+        ):
+            open_step = self.memory.first_open_step()  # the work at hand: its claims not yet supported
+            if open_step is not None and open_step != current:
+                todo = [
+                    c for c in self.kb.step(open_step).claims if self.memory.state(c) != ClaimState.SUPPORTED
+                ]
+                if len(todo) == 1:
+                    return todo[0]
         if current is not None and len(self.kb.step(current).claims) == 1:
             return self.kb.step(current).claims[0]
         return None

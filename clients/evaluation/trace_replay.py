@@ -64,6 +64,8 @@ class ReplayOptions(BaseModel):
     evidence: Literal["rerun", "detections", "recorded"] = "rerun"
     identity_keep: float | None = Field(default=None, ge=0.0, lt=1.0)  # None: the tracker's default
     slot_near_target: bool | None = None  # None: the perception default
+    absence_weight: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
+    absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
     speech: Literal["rerun", "recorded"] = "rerun"
     # the service's parser: the rules with the learned intent classifier (assistant.config.IntentSettings)
     intent_classifier: bool = True
@@ -204,6 +206,10 @@ def _evidence_source(
     config = PerceptionConfig(weights=options.weights, detector=det_cfg, tracker=tracker)
     if options.slot_near_target is not None:
         config = config.model_copy(update={"slot_near_target": options.slot_near_target})
+    if options.absence_weight is not None:
+        config = config.model_copy(update={"absence_weight": options.absence_weight})
+    if options.absence_memory_s is not None:
+        config = config.model_copy(update={"absence_memory_s": options.absence_memory_s})
     provider = KnownPoseProvider(intrinsics=rec.info.intrinsics if rec.info is not None else None)
     pipeline = PerceptionPipeline(kb, config, provider, Detector(options.weights, det_cfg))
     pose_times = [p.t_ns for p in rec.poses]

@@ -350,14 +350,16 @@ def _housing_done(engine: ReasoningEngine) -> float:
 
 @pytest.mark.parametrize(
     ("start_offset", "bound"),
-    [(-0.5, "small_gear_inserted"), (0.5, "housing_placed"), (4.0, "small_gear_inserted")],
+    [(-0.5, "small_gear_inserted"), (0.5, "small_gear_inserted"), (1.5, "housing_placed"),
+     (4.5, "small_gear_inserted")],
 )  # fmt: skip
 def test_a_bare_correction_is_about_what_the_operator_had_heard_when_speaking_began(
     start_offset: float, bound: str
 ) -> None:
-    """Begun before "step 1 is done" was said, "no, that is wrong" is about the work at hand (the
-    small gear), not the announcement; begun just after it, it retorts the announcement; begun long
-    after (past reply_window_s), it is about the work at hand again."""
+    """Begun before "step 1 is done" was said, or too soon after to have heard it (reaction_s),
+    "no, that is wrong" is about the work at hand (the small gear), not the announcement; begun a
+    moment after it, it retorts the announcement; begun long after (past reply_window_s), it is about
+    the work at hand again."""
     engine = ReasoningEngine(gearbox())
     done = _housing_done(engine)
     started = done + start_offset
@@ -380,6 +382,7 @@ def test_a_confirmation_request_made_after_the_operator_began_is_not_what_they_a
             asked_at = i * 0.25
     assert asked_at is not None
     assert engine.intent_context(asked_at - 0.5)["asked_claim"] is None
-    assert engine.intent_context(asked_at + 0.5)["asked_claim"] == "small_gear_inserted"
+    assert engine.intent_context(asked_at + 0.5)["asked_claim"] is None  # not heard yet (reaction_s)
+    assert engine.intent_context(asked_at + 1.5)["asked_claim"] == "small_gear_inserted"
     late = asked_at + engine.config.answer_window_s + 1.0
     assert engine.intent_context(late)["asked_claim"] is None  # too long ago to be answered by a bare yes
