@@ -79,3 +79,32 @@ def test_bad_claims_and_timestamps_are_typed_errors(pipe: PerceptionPipeline) ->
         pipe.process(rgb, t_ns=0, claims=["no_such_claim"])
     with pytest.raises(PerceptionError):
         pipe.process(rgb, t_ns=-1)
+
+
+def test_a_part_seen_in_its_slot_counts_as_hidden_for_the_absence_memory(pipe: PerceptionPipeline) -> None:
+    """The large gear seen in the housing, then not seen: hidden (nothing observed) for
+    absence_memory_s, then the empty slot is evidence against the claim; a pipeline that never saw
+    it there reads the empty slot at once."""
+    from protocols import Detection
+
+    housing = Detection(label="housing_t5", class_id=0, box=(100, 100, 220, 170), confidence=0.9)
+    gear = Detection(label="large_gear_t3", class_id=4, box=(150, 110, 200, 140), confidence=0.9)
+    memory = pipe.config.absence_memory_s
+    assert memory is not None and memory > 0
+    pipe.reset()
+    rgb = np.zeros((240, 320, 3), dtype=np.uint8)
+
+    def roles(t_s: float, dets: list[Detection]) -> dict:
+        ev = pipe.process(rgb, t_ns=round(t_s * 1e9), detections=dets, claims=["large_gear_inserted"])
+        return ev.claims["large_gear_inserted"].roles
+
+    assert roles(0.0, [housing, gear])["insertion"].support > 0.5
+    t, seen = 0.0, []  # 10 fps without the gear (its lost track also keeps it in the slot a while)
+    while t < memory * 2:
+        t += 0.1
+        ev = roles(t, [housing])["insertion"]
+        seen.append((t, ev.score > 0.5 and ev.support == 0.0))
+    assert not any(empty for t_s, empty in seen if t_s <= memory)  # hidden, not known absent
+    assert all(empty for t_s, empty in seen if t_s > memory + 1.0)  # the empty slot is seen
+    pipe.reset()
+    assert roles(0.0, [housing])["insertion"].support == 0.0  # never seen in the slot

@@ -80,3 +80,47 @@ def test_slot_near_target_far_part_says_nothing_about_identity() -> None:
     assert ev.roles["identity_disambiguation"].score == 0.0
     # its relation cues count only as much as it is the claim's own part (p = 0.1)
     assert ev.roles["insertion"].score < 0.1
+
+
+def test_a_clearly_seen_empty_slot_observes_the_relation_roles_against_the_claim() -> None:
+    from assistant.perception import Absence
+
+    claim = KB.claim("large_gear_inserted")
+    empty = claim_role_evidence(KB, claim.id, [HOUSING], slot_near_target=True, absence=Absence())
+    for role in claim.roles():
+        ev = empty.roles[role]
+        if KB.role_cues[role] in ("identity", "identity_margin"):
+            assert ev.score == 0.0  # nothing in the slot says nothing about who would be in it
+        else:
+            assert ev.score == HOUSING.confidence and ev.support == 0.0
+    # the same frame without the cue, or with the part seen in its slot a moment ago (hidden, not
+    # gone), or with a faint target: nothing is observed
+    for absence, target in ((None, HOUSING), (Absence(recent=True), HOUSING),
+                            (Absence(), HOUSING.model_copy(update={"confidence": 0.4}))):  # fmt: skip
+        ev = claim_role_evidence(KB, claim.id, [target], slot_near_target=True, absence=absence)
+        assert all(r.score == 0.0 for r in ev.roles.values())
+
+
+def test_a_later_part_on_the_target_hides_the_slot() -> None:
+    """A seated cover (a later step's part on the same target) may hide the gears: no absence cue."""
+    from assistant.perception import Absence
+
+    cover = Detection(label="cover_t5", class_id=6, box=(100, 95, 220, 130), confidence=0.9)
+    ev = claim_role_evidence(
+        KB, "large_gear_inserted", [HOUSING, cover], slot_near_target=True, absence=Absence()
+    )
+    assert all(r.score == 0.0 for r in ev.roles.values())
+    # the cover itself (the last step) has nothing after it: its empty slot is seen
+    ev = claim_role_evidence(KB, "cover_seated", [HOUSING], slot_near_target=True, absence=Absence())
+    assert ev.roles["gap_visibility"].score > 0.5 and ev.roles["gap_visibility"].support == 0.0
+
+
+def test_a_part_far_from_its_target_with_absence_reads_as_not_in_the_slot() -> None:
+    from assistant.perception import Absence
+
+    far = _gear("large_gear_t3", (280, 200, 310, 220), 0.9)
+    ev = claim_role_evidence(
+        KB, "large_gear_inserted", [HOUSING, far], slot_near_target=True, absence=Absence()
+    )
+    assert ev.roles["insertion"].support == 0.0 and ev.roles["insertion"].score > 0.5
+    assert ev.roles["identity_disambiguation"].score == 0.0
