@@ -128,7 +128,7 @@ class PerceptionPipeline:
         if seen is not None and memory is None and occupied is False:
             part = self.kb.claim(claim_id).entities.get("part")
             if any(d.label == part and d.confidence >= 0.5 for d in dets):
-                seen = self._in_slot.pop(claim_id)  # seen away from its target: moved, not hidden
+                del self._in_slot[claim_id]  # seen away from its target: moved, not hidden
                 seen = None
         recent = seen is not None and (memory is None or (t_ns - seen) / 1e9 <= memory)
         return Absence(weight=weight, recent=recent)

@@ -116,7 +116,6 @@ class ReasoningEngine:
         self.evidence: Evidence | None = None
         self.last_response: Response | None = None
         self.asked_claim: str | None = None
-        self.last_claim: str | None = None  # the claim the last response was about
         self._said_log: deque[_Said] = deque(maxlen=16)  # recent responses, for what the operator heard
         self._pending_since: dict[str, float] = {}
         self._asked: set[str] = set()
@@ -446,8 +445,6 @@ class ReasoningEngine:
 
     def _said(self, response: Response) -> None:
         self.last_response = response
-        if response.claim is not None:
-            self.last_claim = response.claim
         self._said_log.append(_Said(self.t, response.claim, response.kind == "confirm_request"))
 
     def _label(
