@@ -21,6 +21,9 @@ counterfactual family whose role weights chi(f, q) best cover them: argmax_f sum
 over the families of the claim's KB counterfactuals (the compatibility the robot uses in
 Eq. view_score's H_t); when none of those covers a missing role, over all of the KB's
 counterfactual_families. Ties keep KB order.
+
+The evidence summary also carries the claim's region in the frame (:func:`claim_region`), so a robot
+with a depth camera can predict which of its views have a clear line of sight to it.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from enum import StrEnum
 from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.config import DeficitConfig
+from assistant.perception.roles import claim_slot
 from kb import TaskKB
 from protocols import CameraGeometry, ClaimDeficit, ClaimVerdict, Evidence, EvidenceSummary, TraceRef
 
@@ -40,6 +44,7 @@ __all__ = [
     "DeficitTracker",
     "Eligibility",
     "build_deficit",
+    "claim_region",
     "dominant_family",
     "eligibility",
     "missing_roles",
@@ -168,6 +173,14 @@ def dominant_family(kb: TaskKB, claim_id: str, missing: Mapping[str, float]) -> 
     return own if own is not None else best_of(list(kb.counterfactual_families))
 
 
+def claim_region(kb: TaskKB, claim_id: str, evidence: Evidence) -> tuple[float, float, float, float] | None:
+    """The claim's box in the frame: the detection in its part's slot (near the target; a look-alike
+    on the table is not the slot), else its target's best detection; None when neither is seen."""
+    slot, target = claim_slot(kb, claim_id, list(evidence.detections))
+    best = slot or target
+    return None if best is None else best.box
+
+
 def build_deficit(
     kb: TaskKB,
     *,
@@ -203,6 +216,7 @@ def build_deficit(
             occlusion=evidence.occlusion,
             geometry_source=evidence.geometry.source,
             text="weakest cues: " + ", ".join(f"{r} {s:.2f}" for r, s in weak) if weak else "",
+            region=claim_region(kb, claim.id, evidence),
         )
     return ClaimDeficit(
         task=kb.task,

@@ -16,11 +16,24 @@ import json
 import time
 from pathlib import Path
 
+import cv2
+import numpy as np
+
+from clients.sim.lattice import depth_path
 from inspection.evaluate import Analysis, HiddenViews, LatticeSetup, ViewObservation
 from kb import TaskKB
 from protocols import CameraGeometry, CameraIntrinsics, ClaimVerdict, LatticeSpec, LatticeViewSpec, Pose
+from protocols.geometry import decode_depth
 
 __all__ = ["LivePathAnalyzer", "setups_from_lattice"]
+
+
+def _read_depth(path: Path) -> np.ndarray | None:
+    """A lattice view's depth map (uint16 mm PNG) in metres; None when the run saved none."""
+    if not path.is_file():
+        return None
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    return None if raw is None or raw.ndim != 2 else decode_depth(raw)
 
 
 def setups_from_lattice(root: Path, evaluated_only: bool = True) -> tuple[LatticeSpec, list[LatticeSetup]]:
@@ -51,7 +64,8 @@ def setups_from_lattice(root: Path, evaluated_only: bool = True) -> tuple[Lattic
                 distance_m=sv["object_distance_m"],
                 quality=1.0,
             )
-            obs.append(ViewObservation(image=(root / sv["image"]).read_bytes(), camera=cam))
+            obs.append(ViewObservation(image=(root / sv["image"]).read_bytes(), camera=cam,
+                                       depth=_read_depth(root / depth_path(sv["image"]))))  # fmt: skip
         setups.append(
             LatticeSetup(
                 id=s["id"], claim=s["claim"], outcome=s["outcome"],

@@ -45,6 +45,7 @@ from inspection.baselines import (
 )
 from inspection.preferences import PreferenceSwitches, ViewPreferences, ablate
 from inspection.selection import SelectionConfig, SelectionRequest, ViewSelector
+from inspection.visibility import LineOfSightVisibility, ViewVisibility
 from kb import TaskKB
 from protocols import CameraGeometry, ClaimDeficit, ClaimStatus, LatticeSpec
 
@@ -60,10 +61,17 @@ __all__ = [
 ]
 
 POLICIES = ("current_view", "uniform_noncurrent", "minimum_cost", "claim_prior", "inspect", "oracle")
-ABLATIONS: Mapping[str, PreferenceSwitches | Literal["no_clause_screening"]] = {
+_Switch = (
+    PreferenceSwitches | Literal["no_clause_screening", "no_line_of_sight_reveal", "no_current_geometry"]
+)
+ABLATIONS: Mapping[str, _Switch] = {
     "no_transfer_filtering": PreferenceSwitches(transfer_filtering=False),
     "no_object_centred_calibration": PreferenceSwitches(object_centred_calibration=False),
     "no_clause_screening": "no_clause_screening",
+    # the paper's selector: F_kq from the line-of-sight prediction in the preservation loss only
+    "no_line_of_sight_reveal": "no_line_of_sight_reveal",
+    # no current geometry at all: F_kq = 1 ("unavailable geometry")
+    "no_current_geometry": "no_current_geometry",
     "no_requirement_weighting": PreferenceSwitches(requirement_weighting=False),
     "no_claim_and_claim_role_counts": PreferenceSwitches(conditional_counts=False),
 }
@@ -73,6 +81,7 @@ ABLATIONS: Mapping[str, PreferenceSwitches | Literal["no_clause_screening"]] = {
 class ViewObservation:
     image: bytes
     camera: CameraGeometry
+    depth: np.ndarray | None = None  # metres, NaN = no return; the current view's geometry only
 
 
 @dataclass(frozen=True)
@@ -134,14 +143,26 @@ class EvaluationReport:
     trials: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _request(deficit: ClaimDeficit, current: str) -> SelectionRequest:
+def _request(deficit: ClaimDeficit, current: str, sight: ViewVisibility | None = None) -> SelectionRequest:
     return SelectionRequest(
         claim=deficit.claim,
         missing_roles=deficit.missing_roles,
         role_scores=deficit.role_scores,
         family=deficit.counterfactual_family,
         current_view=current,
+        view_visibility=None if sight is None else sight.candidates,
+        current_visibility=None if sight is None else sight.current,
     )
+
+
+def _line_of_sight(
+    visibility: LineOfSightVisibility | None, obs: ViewObservation, deficit: ClaimDeficit
+) -> ViewVisibility | None:
+    """The start view's line-of-sight prediction: its depth, its pose and the deficit's region."""
+    region = deficit.evidence.region
+    if visibility is None or obs.depth is None or region is None:
+        return None
+    return visibility.predict(obs.depth, obs.camera, region)
 
 
 def _score(p: np.ndarray, grades: np.ndarray) -> tuple[float, float]:
@@ -158,6 +179,7 @@ def evaluate_lattice(
     budgets: Sequence[int] | None = None,
     budget_orders: int = 5,
     progress: Callable[[int], None] | None = None,
+    visibility: LineOfSightVisibility | None = None,
 ) -> EvaluationReport:
     k = len(lattice.views)
     yaw = np.array([v.yaw_deg for v in lattice.views])
@@ -170,6 +192,12 @@ def evaluate_lattice(
             variants[name] = ViewSelector(
                 kb, preferences, lattice, config.model_copy(update={"clause_screening": False})
             )
+        elif switch == "no_line_of_sight_reveal":
+            variants[name] = ViewSelector(
+                kb, preferences, lattice, config.model_copy(update={"line_of_sight": False})
+            )
+        elif switch == "no_current_geometry":
+            variants[name] = inspect
         else:
             assert isinstance(switch, PreferenceSwitches)
             variants[name] = ViewSelector(kb, ablate(preferences, switch), lattice, config)
@@ -201,16 +229,19 @@ def evaluate_lattice(
                 sweep_d = {key: current_view(k, start) for key in sweep_selectors}
             else:
                 triggered += 1
-                req = _request(analysis.deficit, lattice.views[start].id)
+                sight = _line_of_sight(visibility, obs, analysis.deficit)
+                req = _request(analysis.deficit, lattice.views[start].id, sight)
+                blind = _request(analysis.deficit, lattice.views[start].id)
                 dists["current_view"] = current_view(k, start)
                 dists["uniform_noncurrent"] = uniform_noncurrent(k, start)
                 dists["minimum_cost"] = minimum_cost(yaw, el, start)
-                dists["claim_prior"] = claim_prior(prior, req)
+                dists["claim_prior"] = claim_prior(prior, blind)
                 sel = inspect.select(req)
                 dists["inspect"] = selector_choice(sel, k, start)
                 chosen = sel.view_index if sel.action == "acquire" else None
                 for name, s in variants.items():
-                    dists[name] = selector_choice(s.select(req), k, start)
+                    r = blind if ABLATIONS[name] == "no_current_geometry" else req
+                    dists[name] = selector_choice(s.select(r), k, start)
                 sweep_d = {
                     key: selector_choice(s.select(req), k, start) for key, s in sweep_selectors.items()
                 }

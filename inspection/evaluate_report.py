@@ -30,6 +30,8 @@ _LABELS = {
     "no_clause_screening": "Without clause-level screening",
     "no_requirement_weighting": "Without evidence-requirement weighting",
     "no_claim_and_claim_role_counts": "Without claim and claim-role counts",
+    "no_line_of_sight_reveal": "Without line-of-sight reveal (the paper's F_kq only)",
+    "no_current_geometry": "Without current geometry (F_kq = 1)",
 }
 
 

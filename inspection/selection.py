@@ -26,6 +26,14 @@ Choices where the paper leaves room (each is tested):
   change; kappa of the zero displacement (the current view itself) is 0, and the current view is not
   a candidate when it belongs to the lattice (a camera within ``snap_deg`` of a view is at it).
 * F_kq (predicted candidate-to-current role visibility) defaults to 1 ("unavailable geometry").
+  Given a line-of-sight prediction (``inspection.visibility``: the claim region's visible share from
+  each candidate, from the current depth), F_kq = visibility_k / visibility_t for every role (an
+  occluder hides the region, whatever the role).
+* Extension beyond the paper (``SelectionConfig.line_of_sight``, on by default, ablated in the
+  evaluation): the same visibility also scales the candidate's predicted reveal, G_{t,k}(q) and
+  L_kq. The paper's F_kq enters only the preservation loss, which protects evidence already seen;
+  when the current view shows little, it cannot tell a view whose line of sight a hand blocks
+  from a clear one, and the learned direction alone picks the blocked view.
 * Ties in S_view go to the cheaper move, then to lattice order.
 * No qualifying candidate: ``stay`` when no required role is missing (sum_q B_t = 0: the current
   view already holds what the claim needs), otherwise ``defer`` (hand over to a person).
@@ -77,6 +85,9 @@ class SelectionConfig(BaseModel):
     clause_screening: bool = True  # off: acquire on S_view alone (ablation)
     quality: float = Field(default=1.0, ge=0.0, le=1.0)  # Q of a calibrated robot pose (Eq. record_kernel)
     snap_deg: float = Field(default=1.0, ge=0.0)  # a camera this close to a lattice view is at that view
+    # extension (module docstring): scale each candidate's reveal G_{t,k}, L_kq by its predicted
+    # line-of-sight visibility when the request carries one; off: the paper's F_kq in the loss only
+    line_of_sight: bool = True
 
 
 @dataclass(frozen=True)
@@ -127,6 +138,10 @@ class SelectionRequest:
     current_yaw_deg: float | None = None  # else the current object-centred direction
     current_elevation_deg: float | None = None
     visibility_ratio: np.ndarray | None = None  # F_kq, shape (K, Q) in ``ViewSelector.roles`` order
+    # predicted visible share of the claim's region from each candidate, (K,), and from the current
+    # view (``inspection.visibility``); gives F_k = visibility_k / current when visibility_ratio is None
+    view_visibility: np.ndarray | None = None
+    current_visibility: float | None = None
 
 
 @dataclass(frozen=True)
@@ -331,21 +346,32 @@ class ViewSelector:
                     req.claim, q, plan.families, dpsi, dtheta, cfg.quality
                 )
                 reveal[i] = a
-        gain = reveal * reach  # G_{t,k}(q)
+        sight = np.ones(k)
+        if req.view_visibility is not None:
+            sight = np.clip(np.asarray(req.view_visibility, dtype=float).reshape(k), 0.0, 1.0)
+        if not cfg.line_of_sight:
+            sight = np.ones(k)
+        gain = reveal * reach * sight  # G_{t,k}(q), x line-of-sight visibility (extension)
         scores = b @ gain - cfg.lambda_d * cost  # S_view (Eq. view_score)
 
         # predicted evidence and clause screening (Eqs. role_projection, decidability)
         lift = np.sqrt(reveal) * reach  # L_kq
         if current is not None:
             lift[:, current] = 0.0
-        lift_hat = lift / np.maximum(cfg.eps_reveal, lift.max(axis=1, keepdims=True))
+        # L_hat, x line-of-sight visibility (extension; after the normalisation, so that a blocked
+        # view's predicted reveal drops even when it is the only one in the preferred direction)
+        lift_hat = lift / np.maximum(cfg.eps_reveal, lift.max(axis=1, keepdims=True)) * sight
         d_nu = ((1.0 - v) * plan.sqrt_zeta * plan.compat)[:, None] * lift_hat
-        ratio = (
-            np.ones((len(plan.roles), k))
-            if req.visibility_ratio is None
-            else np.clip(np.asarray(req.visibility_ratio, dtype=float).T, *cfg.visibility_ratio_clip)
-        )
+        if req.visibility_ratio is not None:
+            ratio = np.clip(np.asarray(req.visibility_ratio, dtype=float).T, *cfg.visibility_ratio_clip)
+        elif req.view_visibility is not None and req.current_visibility is not None:
+            f_k = np.asarray(req.view_visibility, dtype=float).reshape(k) / max(req.current_visibility, 1e-6)
+            ratio = np.broadcast_to(np.clip(f_k, *cfg.visibility_ratio_clip), (len(plan.roles), k))
+        else:
+            ratio = np.ones((len(plan.roles), k))  # unavailable geometry: F_kq = 1
         loss = v[:, None] * np.maximum(0.0, 1.0 - ratio)  # preservation loss l_kq
+        if cfg.line_of_sight and req.view_visibility is not None:
+            loss = loss - v[:, None] * np.maximum(0.0, ratio - 1.0)  # extension: seen evidence x F_kq
         nu = np.clip(v[:, None] + d_nu - loss, 0.0, 1.0)
         decid = self._decidability(plan, nu)
         d_now = float(self._decidability(plan, v[:, None])[0])

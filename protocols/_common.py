@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from typing import Annotated, Literal, TypeVar
 
 import pydantic_core
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from protocols._base import PROTOCOL_VERSION, Message, ProtocolError
 
@@ -72,6 +72,18 @@ class EvidenceSummary(Strict):
     occlusion: UnitFloat | None = None
     geometry_source: Literal["known", "fiducial", "depth", "none"] = "none"
     text: str = ""  # one line for people, e.g. "gear seen at 0.91, insertion cue weak (0.20)"
+    # where the claim sits in that frame (x1, y1, x2, y2 pixels): its part's best detection, else its
+    # target's; a robot with depth predicts from it which views have a clear line of sight
+    region: tuple[float, float, float, float] | None = None
+
+    @field_validator("region")
+    @classmethod
+    def _ordered_box(
+        cls, box: tuple[float, float, float, float] | None
+    ) -> tuple[float, float, float, float] | None:
+        if box is not None and (box[2] < box[0] or box[3] < box[1]):
+            raise ValueError("region must be (x1, y1, x2, y2) with x1 <= x2 and y1 <= y2")
+        return box
 
 
 class TraceRef(Strict):

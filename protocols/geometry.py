@@ -30,7 +30,10 @@ from scipy.spatial.transform import Rotation, Slerp
 
 __all__ = [
     "DEFAULT_AZIMUTH_OFFSET_DEG",
+    "DEPTH_SCALE",
     "Quaternion",
+    "decode_depth",
+    "encode_depth",
     "matrix_to_quat",
     "matrix_to_rpy_deg",
     "object_angles",
@@ -41,6 +44,23 @@ __all__ = [
 
 DEFAULT_AZIMUTH_OFFSET_DEG = -90.0
 Quaternion = tuple[float, float, float, float]  # (x, y, z, w)
+DEPTH_SCALE = 1000.0  # a depth image on disk or the wire: uint16 millimetres, 0 = no return
+
+
+def encode_depth(depth_m: np.ndarray, max_depth_m: float = 60.0) -> np.ndarray:
+    """Depth in metres -> uint16 millimetres (0 where there is no return or beyond ``max_depth_m``)."""
+    d = np.asarray(depth_m, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(d) & (d > 0) & (d < max_depth_m)
+    return np.where(ok, np.round(np.nan_to_num(d) * DEPTH_SCALE), 0).astype(np.uint16)
+
+
+def decode_depth(depth_mm: np.ndarray) -> np.ndarray:
+    """uint16 millimetres -> float32 metres (NaN where there is no return)."""
+    raw = np.asarray(depth_mm)
+    d = raw.astype(np.float32) / DEPTH_SCALE
+    d[raw == 0] = np.nan
+    return d
 
 
 def quat_to_matrix(q: Sequence[float]) -> np.ndarray:

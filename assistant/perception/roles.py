@@ -44,7 +44,14 @@ from assistant.perception.scene_graph import relation_scores
 from kb import TaskKB
 from protocols import ClaimEvidence, Detection, RoleEvidence, TrackState
 
-__all__ = ["ABSENCE_MIN_TARGET", "Absence", "claim_role_evidence", "part_family", "slot_occupied"]
+__all__ = [
+    "ABSENCE_MIN_TARGET",
+    "Absence",
+    "claim_role_evidence",
+    "claim_slot",
+    "part_family",
+    "slot_occupied",
+]
 
 _UNOBSERVED = RoleEvidence(score=0.0, support=0.5)
 FAR_NEAR = 0.35  # near-belief below which a detection is not in the target's slot
@@ -114,6 +121,23 @@ def _covered(kb: TaskKB, claim_id: str, detections: list[Detection], tgt: Detect
             if entities.get("target") == target and entities.get("part"):
                 later.update(part_family(kb, entities["part"]))
     return any(d.label in later and relation_scores(d.box, tgt.box)["near"] >= FAR_NEAR for d in detections)
+
+
+def claim_slot(
+    kb: TaskKB, claim_id: str, detections: list[Detection]
+) -> tuple[Detection | None, Detection | None]:
+    """(slot, target): the detection standing for the claim's part - the family detection nearest
+    its target (module docstring: slot choice near the target), None when it lies far from the
+    target - and the target's best detection (None for a claim without a target or not seen)."""
+    entities = kb.claim(claim_id).entities
+    part, target = entities.get("part"), entities.get("target")
+    tgt = _best(detections, part_family(kb, target)) if target else None
+    if part is None:
+        return None, tgt
+    slot = _slot(detections, part_family(kb, part), tgt)
+    if slot is not None and tgt is not None and relation_scores(slot.box, tgt.box)["near"] < FAR_NEAR:
+        slot = None
+    return slot, tgt
 
 
 def slot_occupied(kb: TaskKB, claim_id: str, boxes: Iterable[Detection | TrackState]) -> bool | None:

@@ -107,7 +107,11 @@ def _run_one(world, name, where: Path, setups: int, seed: int, prefs, source: st
     result = run_lattice(world, where / "lattice", cfg, progress=tick)
     stats = summary_stats(result)
     lattice_spec, cases = setups_from_lattice(where / "lattice")
-    report = evaluate_lattice(world.kb, lattice_spec, cases, analyze, prefs)
+    from inspection.visibility import LineOfSightVisibility
+
+    report = evaluate_lattice(
+        world.kb, lattice_spec, cases, analyze, prefs, visibility=LineOfSightVisibility(lattice_spec)
+    )
     note = (
         f"Data: simulated {world.name} cell, {name} lattice, {setups} setups, seed {seed} "
         f"({stats['evaluated']} evaluated at steps after the first; {stats['failed_grade2']} without a grade-2 "

@@ -40,6 +40,7 @@ from clients.sim.grading import GradingConfig, grade_claim
 from clients.sim.nuisance import NuisanceConfig, occluder_between, sample_nuisance
 from clients.sim.renderer import Renderer, RenderResult
 from clients.sim.state import AssemblyState, Nuisance, SimStateError, check_state
+from protocols.geometry import encode_depth
 
 __all__ = [
     "LatticeConfig",
@@ -47,6 +48,7 @@ __all__ = [
     "LatticeView",
     "SetupResult",
     "assign_steps",
+    "depth_path",
     "draw_setup_state",
     "lattice_views",
     "run_lattice",
@@ -348,9 +350,17 @@ def _save(
             continue
         (out / "images" / f"setup_{i:03d}").mkdir(parents=True, exist_ok=True)
         cv2.imwrite(str(out / rel), r.rgb[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, cfg.jpeg_quality])
+        # the robot camera's depth (uint16 mm, 0 = no return): the current view's geometry for the
+        # selector's line-of-sight prediction; never read for a candidate view
+        cv2.imwrite(str(out / depth_path(rel)), encode_depth(r.depth, max_depth_m=0.99 * r.camera.far_m))
         if cfg.save_masks:
             cv2.imwrite(str(out / rel.replace(".jpg", "_seg.png")), r.seg.astype(np.uint16))
     return names
+
+
+def depth_path(image: str) -> str:
+    """Where a lattice image's depth map lies (beside the JPEG)."""
+    return image.replace(".jpg", "_depth.png")
 
 
 def lattice_json(

@@ -153,3 +153,25 @@ def test_dominant_family_falls_back_to_the_kbs_families() -> None:
     assert dominant_family(GEARBOX, "housing_placed", {"gap_visibility": 1.0}) == "seating_contact"
     assert dominant_family(GEARBOX, "housing_placed", {"containment": 1.0}) == "state_absence"
     assert dominant_family(GEARBOX, "housing_placed", {}) is None
+
+
+def test_the_deficit_says_where_the_claim_sits_in_the_frame() -> None:
+    """The region is the part in its slot, not a look-alike on the table; the target when the
+    part is not in its slot; nothing when neither is seen."""
+    from protocols import Detection
+
+    housing = Detection(label="housing_t5", class_id=0, confidence=0.9, box=(100.0, 100.0, 300.0, 260.0))
+    in_slot = Detection(label="small_gear_t2", class_id=1, confidence=0.6, box=(150.0, 140.0, 190.0, 180.0))
+    on_table = Detection(label="small_gear_t8", class_id=2, confidence=0.95, box=(500.0, 400.0, 540.0, 440.0))
+    verdict = ClaimVerdict(claim="small_gear_inserted", state="insufficient", missing_roles=MISSING)
+
+    def region(*dets: Detection):
+        ev = Evidence(t_ns=1, detections=list(dets))
+        d = build_deficit(GEARBOX, session="s", verdict=verdict, evidence=ev, step="S2", reason="timeout",
+                          prerequisites_verified=True, created_ns=2)  # fmt: skip
+        return d.evidence.region
+
+    assert region(housing, in_slot, on_table) == in_slot.box
+    assert region(housing, on_table) == housing.box  # the look-alike is far from the slot
+    assert region(on_table) == on_table.box  # no target seen: the part's family is all there is
+    assert region() is None

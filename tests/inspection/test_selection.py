@@ -198,3 +198,26 @@ def test_lattice_spec_rejects_duplicates() -> None:
                 LatticeViewSpec(id="B", yaw_deg=0, elevation_deg=30),
             ]
         )
+
+
+def test_line_of_sight_steers_away_from_a_blocked_view(toy: TaskKB) -> None:
+    blocked = _req(view_visibility=np.array([1.0, 0.4, 1.0]), current_visibility=1.0)
+    sel = ViewSelector(toy, OneHot(toy), LATTICE).select(blocked)
+    # B = (0.96, 0.15); G(V1) = 1 x 0.4: S(V1) = 0.384 - 0.05 still ranks first, S(V2) = 0.10.
+    # F(V1) = 0.4 costs 0.6 of the seen evidence v = (0.2, 0.5), and the reveal of a is 0.8 x 0.4:
+    # nu(V1) = (0.2 + 0.32 - 0.12, 0.5 - 0.3) = (0.4, 0.2): D falls below sqrt(0.1), screened out;
+    # nu(V2) = (0.2, 0.75): D gain sqrt(0.15) - sqrt(0.1) - 0.05 = 0.021 > tau^V
+    assert sel.scores[1] == pytest.approx(0.334) and sel.scores[2] == pytest.approx(0.10)
+    assert sel.decidability[1] == pytest.approx(math.sqrt(0.4 * 0.2), rel=1e-5)
+    assert sel.decidability[2] == pytest.approx(math.sqrt(0.2 * 0.75))
+    assert sel.view_id == "V2"
+    # the paper's F_kq alone: nu(V1) = (0.2 + 0.8 - 0.12, 0.2), D gain 0.053 > tau^V: V1
+    paper = ViewSelector(toy, OneHot(toy), LATTICE, SelectionConfig(line_of_sight=False)).select(blocked)
+    assert paper.scores[1] == pytest.approx(0.91)
+    assert paper.decidability[1] == pytest.approx(math.sqrt(0.88 * 0.2), rel=1e-5)
+    assert paper.view_id == "V1"
+    # a clear line of sight everywhere changes nothing
+    clear = _req(view_visibility=np.ones(3), current_visibility=1.0)
+    same = ViewSelector(toy, OneHot(toy), LATTICE).select(clear)
+    np.testing.assert_allclose(same.scores[1:], [0.91, 0.10])
+    assert same.view_id == "V1"

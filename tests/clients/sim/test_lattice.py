@@ -92,3 +92,23 @@ def test_bad_lattice_config_is_rejected() -> None:
         LatticeConfig(elevation_deg=(95.0,))
     with pytest.raises(ValueError, match="at least one"):
         LatticeConfig(yaw_deg=())
+
+
+def test_each_view_keeps_its_depth_and_the_replay_reads_it(lattice_dir: Path) -> None:
+    """The robot camera's depth travels with each view (uint16 mm) and comes back in metres on the
+    observation, for the start view's line-of-sight prediction."""
+    import cv2
+
+    from clients.inspection_replay import setups_from_lattice
+    from clients.sim.lattice import depth_path
+
+    doc = json.loads((lattice_dir / "lattice.json").read_text())
+    view = doc["setups"][0]["views"][0]
+    raw = cv2.imread(str(lattice_dir / depth_path(view["image"])), cv2.IMREAD_UNCHANGED)
+    assert raw is not None and raw.dtype == np.uint16 and raw.shape == (SMALL.height, SMALL.width)
+    lattice, setups = setups_from_lattice(lattice_dir, evaluated_only=False)
+    depth = setups[0].views.start_view(0).depth
+    assert depth is not None and depth.shape == raw.shape
+    centre = depth[SMALL.height // 2, SMALL.width // 2]  # the workpiece, about radius_m away
+    assert 0.3 < float(centre) < lattice.radius_m + 0.05
+    assert np.isnan(depth[raw == 0]).all()
