@@ -26,17 +26,21 @@ def shipped_policy_path(task: str) -> Path:
 
 
 def load_preferences(kb: TaskKB, path: Path | None = None) -> tuple[ViewPreferences, str]:
-    """(preferences, where they came from: a file path or ``kb-prior``).
+    """(preferences, where they came from: a file path, ``shipped <task> policy`` or ``kb-prior``).
+
+    The shipped policy is named, not located: reports written from it read the same on every
+    machine.
 
     ``path`` None means the shipped policy of the task when there is one; the name ``kb-prior``
     asks for the KB-only preferences explicitly (a baseline, or a cell without a learned policy)."""
     if path is not None and str(path) == "kb-prior":
         return PriorPreferences(kb), "kb-prior"
+    name: str | None = None
     if path is None:
         shipped = shipped_policy_path(kb.task)
         if not shipped.is_file():
             return PriorPreferences(kb), "kb-prior"
-        path = shipped
+        path, name = shipped, f"shipped {kb.task} policy"
     if not path.is_file():
         raise PolicyLoadError(f"{path}: no such policy file")
     try:
@@ -59,4 +63,4 @@ def load_preferences(kb: TaskKB, path: Path | None = None) -> tuple[ViewPreferen
         raise PolicyLoadError(text if text.startswith(str(path)) else f"{path}: {text}") from None
     if not isinstance(prefs, ViewPreferences):
         raise PolicyLoadError(f"{path}: the loaded policy does not implement ViewPreferences")
-    return prefs, str(path)
+    return prefs, name or str(path)

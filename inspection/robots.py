@@ -1,7 +1,7 @@
 """The robot adapter interface the inspection worker drives, and an adapter that never moves.
 
 A worker needs three things from a robot cell (DESIGN.md §11): ``observe()`` - the current camera
-image (JPEG) and where the camera is; ``move_to_view(view)`` - drive to a lattice pose and report
+image (JPEG), where the camera is and, from a depth camera, its depth; ``move_to_view(view)`` - drive to a lattice pose and report
 when it is there; ``ask_human(text)`` - hand a deferred check to a person. The simulated cell's
 adapter lives in ``clients/sim`` (it renders the workpiece) and is passed in; a ROS 2 arm would
 publish the view's target pose through zenoh-plugin-ros2dds and wait for the arm's state
@@ -18,6 +18,8 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
+
+import numpy as np
 
 from protocols import CameraGeometry, LatticeSpec, LatticeViewSpec
 
@@ -38,6 +40,9 @@ class Observation:
     camera: CameraGeometry
     view_id: str | None = None  # the lattice view the camera is at, when it is at one
     t_ns: int = 0
+    # the camera's depth (metres along the optical axis, NaN = no return) when it has one: the
+    # worker predicts each view's line of sight to the claim from it (inspection.visibility)
+    depth: np.ndarray | None = None
 
 
 @runtime_checkable

@@ -12,7 +12,11 @@ From the current camera's depth image (a depth camera or a monocular point map) 
 2. the *region* is the claim's box in the current image (the part's or the target's detection, from
    the live path): its workpiece points. Its pixels that lie off the workpiece and nearer than the
    centre are something in front of it (a hand, a tool); the current visibility is the region's
-   share of the two;
+   share of the two. The box may come from another camera than the depth - the operator's
+   glasses, whose deficit the robot serves from its own view: the robot's points are projected into
+   that camera's image to find the box's points, and "now" is that camera's view of them: the
+   lower of the in-front share and the z-buffer test of step 3 from that camera (what the robot
+   cannot see of the region stays unknown, as below);
 3. for each candidate view every other point above the support (the rest of the workpiece
    included: a housing wall hides the slot behind it) is splatted into a coarse z-buffer
    (``cell_px`` cells, dilated by ``dilate_cells``) of the candidate camera; a region point is
@@ -96,8 +100,8 @@ class LineOfSightVisibility:
         # every lattice view looks at the workpiece from radius_m: its centre, in world coordinates
         self.centre = (self._eye + lattice.radius_m * self._rot[:, :, 2]).mean(axis=0)
 
-    def _points(self, depth: np.ndarray, camera: CameraGeometry) -> tuple[np.ndarray, np.ndarray]:
-        """World points of the sampled pixels, (N, 3), and their pixel coordinates, (N, 2)."""
+    def _points(self, depth: np.ndarray, camera: CameraGeometry) -> np.ndarray:
+        """World points of the sampled pixels, (N, 3)."""
         intr, pose = camera.intrinsics, camera.pose
         assert intr is not None and pose is not None
         s = self.config.stride
@@ -109,19 +113,40 @@ class LineOfSightVisibility:
         u, v, z = us[ok] * sx, vs[ok] * sy, z[ok]
         cam = np.stack([(u - intr.cx) / intr.fx * z, (v - intr.cy) / intr.fy * z, z], axis=1)
         rot, eye = _world_from_camera(pose)
-        return cam @ rot.T + eye, np.stack([u, v], axis=1)
+        return cam @ rot.T + eye
 
-    def predict(self, depth: np.ndarray, camera: CameraGeometry, region: Box) -> ViewVisibility | None:
-        """Visibility of ``region`` (a box in the current image's pixels) now and from every view;
-        None when the camera has no pose or intrinsics or the box holds too few workpiece points."""
+    def predict(
+        self,
+        depth: np.ndarray,
+        camera: CameraGeometry,
+        region: Box,
+        region_camera: CameraGeometry | None = None,
+    ) -> ViewVisibility | None:
+        """Visibility of ``region`` now and from every view; None when a camera has no pose or
+        intrinsics or the box holds too few workpiece points.
+
+        ``depth`` is the robot camera's (at ``camera``); ``region`` is a box in the pixels of
+        ``region_camera`` (default: the same camera) - the camera the deficit was observed from, e.g.
+        the operator's glasses, whose rays the robot's points are projected onto. "Now" is that
+        camera's view of the region."""
         cfg = self.config
+        rc = region_camera or camera
         if camera.pose is None or camera.intrinsics is None or depth.ndim != 2:
             return None
-        pts, uv = self._points(depth, camera)
+        if rc.pose is None or rc.intrinsics is None:
+            return None
+        pts = self._points(depth, camera)
         if len(pts) == 0:
             return None
+        rot, eye = _world_from_camera(rc.pose)
+        cam = (pts - eye) @ rot  # the region camera's frame: R^T (p - eye)
+        ray_depth = cam[:, 2]  # depth along its optical axis
+        zs = np.where(ray_depth > 1e-3, ray_depth, np.nan)
+        intr = rc.intrinsics
+        u, v = intr.fx * cam[:, 0] / zs + intr.cx, intr.fy * cam[:, 1] / zs + intr.cy
         x1, y1, x2, y2 = region
-        in_box = (uv[:, 0] >= x1) & (uv[:, 0] <= x2) & (uv[:, 1] >= y1) & (uv[:, 1] <= y2)
+        with np.errstate(invalid="ignore"):
+            in_box = (u >= x1) & (u <= x2) & (v >= y1) & (v <= y2)
         dist = np.linalg.norm(pts - self.centre, axis=1)
         ball = dist <= cfg.workpiece_radius_m
         if ball.sum() < cfg.min_region_points:
@@ -131,22 +156,28 @@ class LineOfSightVisibility:
         on_region = in_box & ball & above
         if on_region.sum() < cfg.min_region_points:
             return None
-        rot, eye = _world_from_camera(camera.pose)
-        ray_depth = (pts - eye) @ rot[:, 2]  # depth along the current optical axis
         centre_depth = float((self.centre - eye) @ rot[:, 2])
-        in_front = in_box & ~ball & (ray_depth < centre_depth)  # a hand between here and the part
+        in_front = in_box & ~ball & (ray_depth < centre_depth)  # a hand between that camera and the part
         current = float(on_region.sum() / (on_region.sum() + in_front.sum()))
         region_pts, scene = pts[on_region], pts[above & ~on_region]
-        vis = np.array([self._visible_share(region_pts, scene, k) for k in range(len(self._eye))])
+        if region_camera is not None:  # what the robot sees in front of that camera's line of sight
+            current = min(current, self._visible_share(region_pts, scene, rot, eye, intr))
+        vis = np.array(
+            [
+                self._visible_share(region_pts, scene, self._rot[k], self._eye[k], self.intrinsics)
+                for k in range(len(self._eye))
+            ]
+        )
         return ViewVisibility(current=current, candidates=vis)
 
-    def _visible_share(self, region: np.ndarray, scene: np.ndarray, k: int) -> float:
-        """Share of ``region`` points with no ``scene`` point in front of them from view ``k``."""
+    def _visible_share(
+        self, region: np.ndarray, scene: np.ndarray, rot: np.ndarray, eye: np.ndarray, intr: CameraIntrinsics
+    ) -> float:
+        """Share of ``region`` points with no ``scene`` point in front of them from a camera at
+        ``eye`` (world-from-camera rotation ``rot``)."""
         cfg = self.config
         if len(scene) == 0:
             return 1.0
-        intr = self.intrinsics
-        rot, eye = self._rot[k], self._eye[k]
         cell = cfg.cell_px
         gw, gh = -(-intr.width // cell), -(-intr.height // cell)
 

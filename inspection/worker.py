@@ -10,7 +10,9 @@ One worker serves one robot on one site (DESIGN.md §4, §11), over one
 2. the endpoint delivers deficits one at a time through a bounded drop-oldest queue
    (``queue_size``), so a busy robot never blocks Zenoh; drops are counted;
 3. the deficit's missing-role weights, role scores, counterfactual family and camera geometry feed
-   :class:`~inspection.selection.ViewSelector` (never a candidate image);
+   :class:`~inspection.selection.ViewSelector` (never a candidate image); when the robot's camera
+   has depth and the deficit says where the claim sits in its frame, each view's line of sight to
+   it (:mod:`inspection.visibility`, from the robot's current depth only) goes in as well;
 4. it publishes a :class:`~protocols.ViewDecision` (cached for late joiners), moves the robot
    (acquire) or keeps its view (stay), sends the image to the shared verify queryable and publishes
    the :class:`~protocols.InspectionResult`; ``defer`` asks a person instead.
@@ -46,6 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from inspection.preferences import ViewPreferences
 from inspection.robots import Observation, RobotAdapter, RobotError
 from inspection.selection import SelectionConfig, SelectionRequest, ViewSelection, ViewSelector
+from inspection.visibility import LineOfSightConfig, LineOfSightVisibility, ViewVisibility
 from kb import TaskKB
 from protocols import (
     DEFAULT_PREFIX,
@@ -91,6 +94,9 @@ class WorkerConfig(BaseModel):
     remember_deficits: int = Field(default=4096, ge=1)  # ids kept for de-duplication
     handled_file: Path | None = None  # journal of handled deficit ids, read back on restart
     selection: SelectionConfig = Field(default_factory=SelectionConfig)
+    # line of sight from the robot's depth to the deficit's region (inspection.visibility); used when
+    # the robot's observation has depth, the deficit a region and a posed camera, the lattice poses
+    line_of_sight: LineOfSightConfig = Field(default_factory=LineOfSightConfig)
 
 
 class WorkerMetrics:
@@ -165,6 +171,9 @@ class InspectionWorker:
         self.endpoint = endpoint
         self.keys = KeySpace(config.site, config.prefix)
         self.selector = ViewSelector(kb, preferences, robot.lattice, config.selection)
+        lattice = robot.lattice
+        posed = lattice.intrinsics is not None and all(v.pose is not None for v in lattice.views)
+        self.visibility = LineOfSightVisibility(lattice, config.line_of_sight) if posed else None
         self.metrics = WorkerMetrics()
         self.handled: list[HandledDeficit] = []
         self._cond = threading.Condition()
@@ -280,28 +289,43 @@ class InspectionWorker:
             return list(self.handled)
 
     # -- one deficit -----------------------------------------------------------------------------
+    def line_of_sight(self, deficit: ClaimDeficit, here: Observation | None) -> ViewVisibility | None:
+        """Each view's predicted line of sight to the deficit's region, from the robot's depth; the
+        region is drawn in the deficit's camera (None when any of these is missing)."""
+        region, cam = deficit.evidence.region, deficit.camera
+        if self.visibility is None or here is None or here.depth is None or region is None or cam is None:
+            return None
+        try:
+            return self.visibility.predict(here.depth, here.camera, region, region_camera=cam)
+        except ValueError as exc:  # a depth image that does not fit the camera: select without it
+            self.metrics.failures.labels("line_of_sight").inc()
+            log.warning("no line of sight for deficit %s: %s", deficit.deficit_id, exc)
+            return None
+
     def request_for(self, deficit: ClaimDeficit, here: Observation | None) -> SelectionRequest:
+        sight = self.line_of_sight(deficit, here)
+        base = {
+            "claim": deficit.claim,
+            "missing_roles": deficit.missing_roles,
+            "role_scores": deficit.role_scores,
+            "family": deficit.counterfactual_family,
+            "view_visibility": None if sight is None else sight.candidates,
+            "current_visibility": None if sight is None else sight.current,
+        }
         cam = deficit.camera
         if cam is not None and cam.azimuth_deg is not None and cam.elevation_deg is not None:
             return SelectionRequest(
-                claim=deficit.claim, missing_roles=deficit.missing_roles, role_scores=deficit.role_scores,
-                family=deficit.counterfactual_family, current_yaw_deg=cam.azimuth_deg,
-                current_elevation_deg=cam.elevation_deg,
-            )  # fmt: skip
+                **base, current_yaw_deg=cam.azimuth_deg, current_elevation_deg=cam.elevation_deg
+            )
         if here is None:
             raise RobotError("neither the deficit nor the robot says where the camera is")
         if here.view_id is not None:
-            return SelectionRequest(
-                claim=deficit.claim, missing_roles=deficit.missing_roles, role_scores=deficit.role_scores,
-                family=deficit.counterfactual_family, current_view=here.view_id,
-            )  # fmt: skip
+            return SelectionRequest(**base, current_view=here.view_id)
         if here.camera.azimuth_deg is None or here.camera.elevation_deg is None:
             raise RobotError("neither the deficit nor the robot says where the camera is")
         return SelectionRequest(
-            claim=deficit.claim, missing_roles=deficit.missing_roles, role_scores=deficit.role_scores,
-            family=deficit.counterfactual_family, current_yaw_deg=here.camera.azimuth_deg,
-            current_elevation_deg=here.camera.elevation_deg,
-        )  # fmt: skip
+            **base, current_yaw_deg=here.camera.azimuth_deg, current_elevation_deg=here.camera.elevation_deg
+        )
 
     def handle(self, deficit: ClaimDeficit) -> HandledDeficit | None:
         t0 = time.perf_counter()

@@ -7,7 +7,8 @@ the camera to that lattice pose and rendering there. Requests for an unknown vie
 :class:`~inspection.robots.RobotError`. One renderer per adapter, guarded by a lock (pybullet
 clients are not thread-safe).
 
-The camera geometry it reports is what a calibrated robot knows: source ``known``, the world pose,
+The camera is an RGB-D camera: each observation carries the rendered depth (what the worker's
+line-of-sight prediction reads). The camera geometry it reports is what a calibrated robot knows: source ``known``, the world pose,
 intrinsics, the object-centred azimuth/elevation/distance and quality 1 (paper: "Calibrated robot
 poses use Q = 1").
 """
@@ -113,7 +114,10 @@ class SimRobot:
             distance_m=dist,
             quality=1.0,
         )
-        return Observation(jpeg=buf.tobytes(), camera=geometry, view_id=view_id, t_ns=time.time_ns())
+        depth = np.where(res.depth < 0.99 * cam.far_m, res.depth, np.nan).astype(np.float32)  # a depth camera
+        return Observation(
+            jpeg=buf.tobytes(), camera=geometry, view_id=view_id, t_ns=time.time_ns(), depth=depth
+        )
 
     def observe(self) -> Observation:
         with self._lock:

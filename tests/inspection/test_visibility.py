@@ -119,3 +119,25 @@ def test_no_prediction_without_pose_or_depth_returns() -> None:
     with pytest.raises(ValueError, match="poses and intrinsics"):
         LineOfSightVisibility(LatticeSpec(views=[LatticeViewSpec(id="V0", yaw_deg=0.0, elevation_deg=30.0)]))
     assert LineOfSightConfig().workpiece_radius_m == 0.14
+
+
+def test_a_region_drawn_by_another_camera_uses_the_robots_depth_for_the_scene() -> None:
+    """The deficit's box comes from the operator's camera (V0); the depth from the robot's (V3).
+    The robot sees a hand in front of the operator's line of sight: "now" drops, the views beside
+    it gain; without the hand both agree with the single-camera prediction."""
+    robot, glasses = CAMS["V3"], CAMS["V0"]
+    los = LineOfSightVisibility(LATTICE)
+    clear = los.predict(_depth(robot, None), _geometry(robot), _region(glasses), _geometry(glasses))
+    same = los.predict(_depth(glasses, None), _geometry(glasses), _region(glasses))
+    assert clear is not None and same is not None
+    assert clear.current == pytest.approx(1.0, abs=0.02) and clear.candidates.min() > 0.9
+    hand = _ball_towards("V0", fraction=0.4, radius=0.03)
+    blocked = los.predict(_depth(robot, hand), _geometry(robot), _region(glasses), _geometry(glasses))
+    assert blocked is not None
+    assert blocked.current < 0.85, blocked.current
+    assert blocked.ratio()[1] > 1.0 and blocked.ratio()[2] > 1.0
+    # the region camera defaults to the depth's own
+    again = los.predict(_depth(glasses, None), _geometry(glasses), _region(glasses), _geometry(glasses))
+    assert again is not None and again.current == same.current
+    np.testing.assert_allclose(again.candidates, same.candidates)
+    assert los.predict(_depth(robot, None), _geometry(robot), _region(glasses), CameraGeometry()) is None

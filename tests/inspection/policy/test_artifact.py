@@ -108,7 +108,7 @@ def test_the_shipped_policy_loads_through_the_selection_side_loader() -> None:
 
     kb = load_kb(shipped_task("gearbox"))
     prefs, source = load_preferences(kb)
-    assert source == str(shipped_policy_path("gearbox")) and isinstance(prefs, ViewPreferences)
+    assert source == "shipped gearbox policy" and isinstance(prefs, ViewPreferences)
     assert isinstance(prefs, LearnedPolicy) and prefs.artifact.provenance.traces
     other = load_kb(shipped_task("bearing_block"))
     with pytest.raises(LoaderError, match="not 'bearing_block'"):
