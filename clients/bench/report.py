@@ -145,6 +145,13 @@ def write_report(results: dict[str, Any], out: Path) -> list[Path]:
     ]
     lines += [f"| {k} | {_fmt(v['p50'])} | {_fmt(v['p95'])} |" for k, v in sel.items()]
     lines += ["", f"Growth: p50 ~ candidates^{_fmt(slope)} from {sizes[0]} to {sizes[-1]}.", ""]
+    los = results.get("line_of_sight_ms")
+    if los:
+        lines += [
+            f"Line-of-sight prediction before a selection (robot depth -> every lattice view): "
+            f"p50 {_fmt(los['p50'])} ms, p95 {_fmt(los['p95'])} ms (n = {los['n']}).",
+            "",
+        ]
     p = out / "selection_by_candidates.png"
     _plot(
         p,

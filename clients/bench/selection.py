@@ -1,9 +1,14 @@
-"""Cost of one view selection against the number of candidate views (Eqs. view_score, decidability).
+"""Cost of one view selection against the number of candidate views (Eqs. view_score, decidability),
+and of the line-of-sight prediction that precedes it on a robot with a depth camera.
 
 Candidates beyond the reference six-view lattice are drawn uniformly over yaw [-180, 180) and
 elevation [5, 85] degrees (seeded); the preferences are the claim-conditioned prior of the shipped
 KB (:class:`inspection.preferences.PriorPreferences`), so the figure is the selector's own cost, not
 a learned policy's. The first calls per selector fill its per-claim cache and are not timed.
+
+The line-of-sight figure renders the simulated cell from the robot's start view (its RGB-D camera,
+a hand placed on the line of sight to another view, seeded) and times
+:meth:`inspection.visibility.LineOfSightVisibility.predict` on that depth over the lattice.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import numpy as np
 
 from clients.bench.stats import Summary, summarize
 
-__all__ = ["measure_selection"]
+__all__ = ["measure_line_of_sight", "measure_selection"]
 
 _WARMUP = 3
 
@@ -54,3 +59,40 @@ def measure_selection(
                 times.append((time.perf_counter() - t0) * 1000)
         out[str(size)] = summarize(times)
     return out
+
+
+def measure_line_of_sight(runs: int, seed: int = 0, claim: str = "small_gear_inserted") -> Summary:
+    """``{p50, p95, n}`` of one line-of-sight prediction (robot depth -> every lattice view), in ms."""
+    from clients.sim import load_world
+    from clients.sim.lattice import LatticeConfig, draw_setup_state
+    from clients.sim.nuisance import occluder_between
+    from clients.sim.robot import SimRobot
+    from clients.sim.state import Nuisance
+    from inspection.visibility import LineOfSightVisibility
+
+    world = load_world()
+    rng = np.random.default_rng(seed)
+    step = world.kb.step_of_claim(claim)
+    assert step is not None
+    state, _ = draw_setup_state(world, step.id, claim, LatticeConfig(), rng)
+    probe = SimRobot(world, state)
+    blocked = probe.lattice.views[int(rng.integers(1, len(probe.lattice.views)))]
+    probe.close()
+    assert blocked.pose is not None
+    hand = occluder_between(world.spec.look_at, blocked.pose.position, rng, fraction=(0.3, 0.3))
+    robot = SimRobot(world, state, Nuisance(props=[hand]))
+    try:
+        here = robot.observe()
+    finally:
+        robot.close()
+    intr = here.camera.intrinsics
+    assert here.depth is not None and intr is not None
+    region = (intr.width * 0.35, intr.height * 0.35, intr.width * 0.65, intr.height * 0.65)
+    los = LineOfSightVisibility(robot.lattice)
+    times: list[float] = []
+    for i in range(runs + _WARMUP):
+        t0 = time.perf_counter()
+        los.predict(here.depth, here.camera, region)
+        if i >= _WARMUP:
+            times.append((time.perf_counter() - t0) * 1000)
+    return summarize(times)

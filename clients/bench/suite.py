@@ -99,7 +99,7 @@ def run_suite(config: SuiteConfig, log: Callable[[str], None] = print) -> dict[s
     from clients.bench.load import run_sessions, session_summary
     from clients.bench.profiling import profile_frame_path
     from clients.bench.report import write_report
-    from clients.bench.selection import measure_selection
+    from clients.bench.selection import measure_line_of_sight, measure_selection
     from clients.service_process import ServiceProcess
     from clients.sim import ensure_session
     from kb import shipped_task
@@ -177,6 +177,7 @@ def run_suite(config: SuiteConfig, log: Callable[[str], None] = print) -> dict[s
     results["selection_ms_by_candidates"] = measure_selection(
         config.candidate_sizes, 5 if config.quick else 50, seed=config.seed
     )
+    results["line_of_sight_ms"] = measure_line_of_sight(5 if config.quick else 50, seed=config.seed)
     log("learning time ...")
     results["learning"] = _learning(config, trace_dir, task)
     log("profile of the frame path ...")

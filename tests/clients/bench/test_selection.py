@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from clients.bench.selection import measure_selection
+from clients.bench.selection import measure_line_of_sight, measure_selection
 
 
 def test_one_finite_summary_per_size() -> None:
@@ -12,3 +12,8 @@ def test_one_finite_summary_per_size() -> None:
     assert list(out) == ["6", "40"]
     for s in out.values():
         assert s["n"] == 4 and math.isfinite(s["p50"]) and s["p95"] >= s["p50"]  # type: ignore[operator]
+
+
+def test_line_of_sight_cost_is_measured_on_a_rendered_depth() -> None:
+    out = measure_line_of_sight(runs=3)
+    assert out["n"] == 3 and math.isfinite(out["p50"]) and out["p95"] >= out["p50"]  # type: ignore[operator]
