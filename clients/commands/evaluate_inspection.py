@@ -69,7 +69,7 @@ def inspection(
     except OSError as exc:
         _fail(f"cannot write to {out}: {exc.strerror or exc}")
     console = Console(highlight=False, soft_wrap=True)
-    err = Console(stderr=True, highlight=False)
+    err = Console(stderr=True, highlight=False, soft_wrap=True)
     analyze = LivePathAnalyzer(w.kb)
     runs = [("hard", out), ("standard", out / "standard")] if which == "both" else [(which, out)]
     headline = None

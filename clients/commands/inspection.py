@@ -127,7 +127,7 @@ def worker(
         from prometheus_client import start_http_server
 
         start_http_server(cfg.metrics_port, addr="127.0.0.1", registry=w.metrics.registry)
-    err = Console(stderr=True, highlight=False)
+    err = Console(stderr=True, highlight=False, soft_wrap=True)
     err.print(
         f"worker {cfg.robot_id} on site {cfg.site} ({cfg.robot} robot, policy {source}); Ctrl-C stops",
         markup=False,
@@ -222,7 +222,7 @@ def bench_selection(
             {"current_yaw_deg": 0.0, "current_elevation_deg": 30.0},
         ),
     ]  # fmt: skip
-    console = Console(highlight=False)
+    console = Console(highlight=False, soft_wrap=True)
     for name, selector, n, where in cases:
         times = []
         for i in range(n + 5):

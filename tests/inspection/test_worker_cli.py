@@ -31,7 +31,7 @@ def test_worker_process_defers_with_the_kb_prior(tmp_path: Path) -> None:
         got.set()
 
     site.subscribe(keys.decision_subscription(), ViewDecision, on_decision)
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=str(ROOT), COLUMNS="40")  # a narrow terminal must not wrap lines
     proc = subprocess.Popen(
         [sys.executable, "-m", "clients.cli", "worker", "--site", "cellp", "--robot", "none", "--robot-id", "fixed1",
          "--zenoh-connect", endpoint, "--policy", "kb-prior"],
@@ -56,7 +56,10 @@ def test_worker_process_defers_with_the_kb_prior(tmp_path: Path) -> None:
         finally:
             site.close()
     assert proc.returncode == 0, err
-    assert "worker fixed1 on site cellp" in err
+    from clients.demo._processes import WORKER_READY
+
+    ready = [line for line in err.splitlines() if line.startswith("worker fixed1 on site cellp")]
+    assert len(ready) == 1 and ready[0].endswith(WORKER_READY), err  # one line: what the demo waits for
     d = decisions[0]
     # the KB-only prior has a uniform pi: no predicted decidability gain, so the worker defers
     assert d.deficit_id == deficit.deficit_id and d.robot == "fixed1" and d.action == "defer"
