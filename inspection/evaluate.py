@@ -62,7 +62,8 @@ __all__ = [
 
 POLICIES = ("current_view", "uniform_noncurrent", "minimum_cost", "claim_prior", "inspect", "oracle")
 _Switch = (
-    PreferenceSwitches | Literal["no_clause_screening", "no_line_of_sight_reveal", "no_current_geometry"]
+    PreferenceSwitches
+    | Literal["no_clause_screening", "no_line_of_sight_reveal", "no_current_geometry", "no_geometric_policy"]
 )
 ABLATIONS: Mapping[str, _Switch] = {
     "no_transfer_filtering": PreferenceSwitches(transfer_filtering=False),
@@ -72,6 +73,8 @@ ABLATIONS: Mapping[str, _Switch] = {
     "no_line_of_sight_reveal": "no_line_of_sight_reveal",
     # no current geometry at all: F_kq = 1 ("unavailable geometry")
     "no_current_geometry": "no_current_geometry",
+    # line of sight in F_kq, G and L_hat, but the learned action policy not conditioned on it
+    "no_geometric_policy": "no_geometric_policy",
     "no_requirement_weighting": PreferenceSwitches(requirement_weighting=False),
     "no_claim_and_claim_role_counts": PreferenceSwitches(conditional_counts=False),
 }
@@ -195,6 +198,10 @@ def evaluate_lattice(
         elif switch == "no_line_of_sight_reveal":
             variants[name] = ViewSelector(
                 kb, preferences, lattice, config.model_copy(update={"line_of_sight": False})
+            )
+        elif switch == "no_geometric_policy":
+            variants[name] = ViewSelector(
+                kb, preferences, lattice, config.model_copy(update={"geometric_policy": False})
             )
         elif switch == "no_current_geometry":
             variants[name] = inspect

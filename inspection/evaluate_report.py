@@ -32,6 +32,7 @@ _LABELS = {
     "no_claim_and_claim_role_counts": "Without claim and claim-role counts",
     "no_line_of_sight_reveal": "Without line-of-sight reveal (the paper's F_kq only)",
     "no_current_geometry": "Without current geometry (F_kq = 1)",
+    "no_geometric_policy": "Without the geometry-conditioned action policy",
 }
 
 

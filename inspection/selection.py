@@ -27,13 +27,29 @@ Choices where the paper leaves room (each is tested):
   a candidate when it belongs to the lattice (a camera within ``snap_deg`` of a view is at it).
 * F_kq (predicted candidate-to-current role visibility) defaults to 1 ("unavailable geometry").
   Given a line-of-sight prediction (``inspection.visibility``: the claim region's visible share from
-  each candidate, from the current depth), F_kq = visibility_k / visibility_t for every role (an
-  occluder hides the region, whatever the role).
+  each candidate, from the current depth), F_kq = rho_k / rho_t for every role, rho the readable
+  share below (an occluder hides the region, whatever the role).
 * Extension beyond the paper (``SelectionConfig.line_of_sight``, on by default, ablated in the
-  evaluation): the same visibility also scales the candidate's predicted reveal, G_{t,k}(q) and
-  L_kq. The paper's F_kq enters only the preservation loss, which protects evidence already seen;
-  when the current view shows little, it cannot tell a view whose line of sight a hand blocks
-  from a clear one, and the learned direction alone picks the blocked view.
+  evaluation). The paper's F_kq enters only the preservation loss, which protects evidence already
+  seen; when the current view shows little, it cannot tell a view whose line of sight a hand blocks
+  from a clear one, and the learned direction alone picks the blocked view. So, given a
+  line-of-sight prediction:
+
+  - a region is read only when enough of it is seen: the visible share s_k becomes a readable
+    share rho_k = clip((s_k - s_0) / (1 - s_0), 0, 1), s_0 = ``readable_share`` (0.5: half a
+    region reads nothing); F_kq = rho_k / rho_t;
+  - rho_k scales the candidate's predicted reveal, G_{t,k}(q) and L_hat_kq;
+  - the action policy is conditioned on the current geometry (``geometric_policy``): pi'(dv|c,q)
+    is proportional to pi(dv|c,q) rho(dv), rho(dv) the kappa-weighted readable share of the views
+    in direction dv; pi' replaces pi in the reach sum of Eq. view_score, in L_kq and in the action
+    concentration zeta of Eq. role_projection. A direction the geometry rules out loses its mass,
+    and a policy the traces left diffuse concentrates on the directions still open, so the screen
+    of Eq. decidability trusts its predicted reveal as much as the two sources together warrant.
+    With every view clear, pi' = pi.
+
+  Chosen on setup seed 0 of the hard lattice, reported on others. Share of the Current-View-to-
+  Oracle utility gap closed on seed 0: raw visible shares without pi' 19.6 %, either the readable
+  share (s_0 = 0.5) or pi' alone 22.3 %, both 31.8 % (s_0 = 0.3 / 0.6 / 0.7: 29.7 / 31.8 / 31.8 %).
 * Ties in S_view go to the cheaper move, then to lattice order.
 * No qualifying candidate: ``stay`` when no required role is missing (sum_q B_t = 0: the current
   view already holds what the claim needs), otherwise ``defer`` (hand over to a person).
@@ -88,6 +104,10 @@ class SelectionConfig(BaseModel):
     # extension (module docstring): scale each candidate's reveal G_{t,k}, L_kq by its predicted
     # line-of-sight visibility when the request carries one; off: the paper's F_kq in the loss only
     line_of_sight: bool = True
+    # the visible share below which a region reads nothing (module docstring: rho_k)
+    readable_share: float = Field(default=0.5, ge=0.0, lt=1.0)
+    # extension: condition pi on the line-of-sight prediction (module docstring: pi')
+    geometric_policy: bool = True
 
 
 @dataclass(frozen=True)
@@ -203,6 +223,27 @@ class _ClaimPlan:
     compat: np.ndarray  # J_t(c, q) = sum_f omega_f chi(f, q), (Q,)
 
 
+def _concentration(policy: np.ndarray) -> np.ndarray:
+    """zeta = 1 - H(pi) / log |Delta V| per row of ``policy`` (Eq. role_projection), in [0, 1]."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ent = -np.where(policy > 0, policy * np.log(policy), 0.0).sum(axis=1)
+    return np.clip(1.0 - ent / math.log(policy.shape[1]), 0.0, 1.0)
+
+
+def _conditioned_policy(
+    policy: np.ndarray, kap: np.ndarray, readable: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(pi', sqrt(zeta')): pi(dv|c,q) times the kappa-weighted readable share of the views in
+    direction dv, renormalised per role (module docstring). ``kap`` is (K, 8), ``readable`` (K,); a
+    direction with no candidate keeps weight 1, a role whose every direction is ruled out keeps pi."""
+    w = kap.sum(axis=0)
+    direction = np.where(w > 0, (kap * readable[:, None]).sum(axis=0) / np.where(w > 0, w, 1.0), 1.0)
+    post = policy * direction
+    total = post.sum(axis=1, keepdims=True)
+    conditioned = np.where(total > 0, post / np.where(total > 0, total, 1.0), policy)
+    return conditioned, np.sqrt(_concentration(conditioned))
+
+
 class ViewSelector:
     """Scores a lattice for a deficit with one set of preferences; caches per-claim arrays."""
 
@@ -244,9 +285,7 @@ class ViewSelector:
             policy[i] = [float(pi.get(t, 0.0)) for t in _TOKENS]
             total = policy[i].sum()
             policy[i] = policy[i] / total if total > 0 else 1.0 / len(_TOKENS)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ent = -np.where(policy > 0, policy * np.log(policy), 0.0).sum(axis=1)
-        zeta = np.clip(1.0 - ent / math.log(len(_TOKENS)), 0.0, 1.0)  # action concentration
+        zeta = _concentration(policy)  # action concentration
         clause_roles = np.zeros((len(claim.clauses), len(roles)))
         for j, clause in enumerate(claim.clauses):
             for q, a in clause.roles.items():
@@ -296,6 +335,12 @@ class ViewSelector:
             m[i] = min(1.0, max(0.0, float(req.missing_roles[q]))) if q in req.missing_roles else 1.0 - v[i]
         return v, m
 
+    def _readable(self, visibility: np.ndarray | Sequence[float] | None, k: int) -> np.ndarray:
+        """rho = clip((s - s_0) / (1 - s_0), 0, 1) of visible shares s, shape (k,) (module docstring)."""
+        s0 = self.config.readable_share
+        share = np.clip(np.asarray(visibility, dtype=float).reshape(k), 0.0, 1.0)
+        return np.clip((share - s0) / (1.0 - s0), 0.0, 1.0)
+
     def _decidability(self, plan: _ClaimPlan, nu: np.ndarray) -> np.ndarray:
         """D(c, V) for predicted evidence nu of shape (Q, K) (Eq. decidability)."""
         eps = self.config.eps_decidability
@@ -337,7 +382,13 @@ class ViewSelector:
         b = plan.requirement * m * h_bar  # B_t(c, q)
 
         cost = motion_cost(d_yaw, d_el)  # d(V_t, V_k)
-        reach = plan.policy @ kappa(d_yaw, d_el, cfg.kappa_power).T  # sum_dv pi kappa, (Q, K)
+        kap = kappa(d_yaw, d_el, cfg.kappa_power)  # kappa(dv, Delta_tk), (K, 8)
+        extend = cfg.line_of_sight and req.view_visibility is not None
+        sight = self._readable(req.view_visibility, k) if extend else np.ones(k)  # rho_k (extension)
+        policy, sqrt_zeta = plan.policy, plan.sqrt_zeta
+        if extend and cfg.geometric_policy:
+            policy, sqrt_zeta = _conditioned_policy(plan.policy, kap, sight)  # pi', sqrt(zeta')
+        reach = policy @ kap.T  # sum_dv pi kappa, (Q, K)
         reveal = np.ones((len(plan.roles), k))  # A_{t,k}(q) (Eq. geometry_correction)
         dpsi, dtheta = np.radians(d_yaw), np.radians(d_el)
         for i, q in enumerate(plan.roles):
@@ -346,11 +397,6 @@ class ViewSelector:
                     req.claim, q, plan.families, dpsi, dtheta, cfg.quality
                 )
                 reveal[i] = a
-        sight = np.ones(k)
-        if req.view_visibility is not None:
-            sight = np.clip(np.asarray(req.view_visibility, dtype=float).reshape(k), 0.0, 1.0)
-        if not cfg.line_of_sight:
-            sight = np.ones(k)
         gain = reveal * reach * sight  # G_{t,k}(q), x line-of-sight visibility (extension)
         scores = b @ gain - cfg.lambda_d * cost  # S_view (Eq. view_score)
 
@@ -361,16 +407,17 @@ class ViewSelector:
         # L_hat, x line-of-sight visibility (extension; after the normalisation, so that a blocked
         # view's predicted reveal drops even when it is the only one in the preferred direction)
         lift_hat = lift / np.maximum(cfg.eps_reveal, lift.max(axis=1, keepdims=True)) * sight
-        d_nu = ((1.0 - v) * plan.sqrt_zeta * plan.compat)[:, None] * lift_hat
+        d_nu = ((1.0 - v) * sqrt_zeta * plan.compat)[:, None] * lift_hat
         if req.visibility_ratio is not None:
             ratio = np.clip(np.asarray(req.visibility_ratio, dtype=float).T, *cfg.visibility_ratio_clip)
         elif req.view_visibility is not None and req.current_visibility is not None:
-            f_k = np.asarray(req.view_visibility, dtype=float).reshape(k) / max(req.current_visibility, 1e-6)
+            now = float(self._readable(np.array([req.current_visibility]), 1)[0])
+            f_k = self._readable(req.view_visibility, k) / max(now, 1e-6)  # F_kq = rho_k / rho_t
             ratio = np.broadcast_to(np.clip(f_k, *cfg.visibility_ratio_clip), (len(plan.roles), k))
         else:
             ratio = np.ones((len(plan.roles), k))  # unavailable geometry: F_kq = 1
         loss = v[:, None] * np.maximum(0.0, 1.0 - ratio)  # preservation loss l_kq
-        if cfg.line_of_sight and req.view_visibility is not None:
+        if extend:
             loss = loss - v[:, None] * np.maximum(0.0, ratio - 1.0)  # extension: seen evidence x F_kq
         nu = np.clip(v[:, None] + d_nu - loss, 0.0, 1.0)
         decid = self._decidability(plan, nu)

@@ -201,8 +201,9 @@ def test_lattice_spec_rejects_duplicates() -> None:
 
 
 def test_line_of_sight_steers_away_from_a_blocked_view(toy: TaskKB) -> None:
-    blocked = _req(view_visibility=np.array([1.0, 0.4, 1.0]), current_visibility=1.0)
+    blocked = _req(view_visibility=np.array([1.0, 0.7, 1.0]), current_visibility=1.0)
     sel = ViewSelector(toy, OneHot(toy), LATTICE).select(blocked)
+    # 70 % of the region seen from V1 reads as rho = (0.7 - 0.5) / 0.5 = 0.4 (one-hot pi: pi' = pi).
     # B = (0.96, 0.15); G(V1) = 1 x 0.4: S(V1) = 0.384 - 0.05 still ranks first, S(V2) = 0.10.
     # F(V1) = 0.4 costs 0.6 of the seen evidence v = (0.2, 0.5), and the reveal of a is 0.8 x 0.4:
     # nu(V1) = (0.2 + 0.32 - 0.12, 0.5 - 0.3) = (0.4, 0.2): D falls below sqrt(0.1), screened out;
@@ -211,7 +212,7 @@ def test_line_of_sight_steers_away_from_a_blocked_view(toy: TaskKB) -> None:
     assert sel.decidability[1] == pytest.approx(math.sqrt(0.4 * 0.2), rel=1e-5)
     assert sel.decidability[2] == pytest.approx(math.sqrt(0.2 * 0.75))
     assert sel.view_id == "V2"
-    # the paper's F_kq alone: nu(V1) = (0.2 + 0.8 - 0.12, 0.2), D gain 0.053 > tau^V: V1
+    # the paper's F_kq = rho_k / rho_t alone: nu(V1) = (0.2 + 0.8 - 0.12, 0.2), D gain 0.053 > tau^V: V1
     paper = ViewSelector(toy, OneHot(toy), LATTICE, SelectionConfig(line_of_sight=False)).select(blocked)
     assert paper.scores[1] == pytest.approx(0.91)
     assert paper.decidability[1] == pytest.approx(math.sqrt(0.88 * 0.2), rel=1e-5)
@@ -221,3 +222,57 @@ def test_line_of_sight_steers_away_from_a_blocked_view(toy: TaskKB) -> None:
     same = ViewSelector(toy, OneHot(toy), LATTICE).select(clear)
     np.testing.assert_allclose(same.scores[1:], [0.91, 0.10])
     assert same.view_id == "V1"
+
+
+class Diffuse(PriorPreferences):
+    """pi uniform over the eight orbit tokens for every role: zeta = 0, the traces taught nothing."""
+
+    def action_policy(self, claim: str, role: str) -> Mapping[str, float]:
+        return dict.fromkeys(
+            ("left", "right", "up", "down", "up_left", "up_right", "down_left", "down_right"), 1.0
+        )
+
+
+def test_the_action_policy_conditioned_on_geometry() -> None:
+    """pi'(dv) ~ pi(dv) x the kappa-weighted readable share of the views in direction dv; a
+    direction without candidates keeps weight 1; a role whose every direction is ruled out keeps pi."""
+    from inspection.selection import _conditioned_policy
+
+    kap = kappa(np.array([0.0, 45.0, 0.0]), np.array([0.0, 0.0, 30.0]))  # V0 here, V1 right, V2 up
+    uniform = np.full((1, 8), 1 / 8)
+    pi, sqrt_zeta = _conditioned_policy(uniform, kap, np.array([1.0, 0.0, 1.0]))  # V1 blocked
+    # token order left, right, up, down, up_left, up_right, down_left, down_right: right and
+    # down_right see only V1 (0); up_right sees V1 and V2 with kappa 0.25 each (0.5); the rest 1
+    weights = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.5, 1.0, 0.0])
+    np.testing.assert_allclose(pi[0], weights / weights.sum())
+    p = weights[weights > 0] / weights.sum()
+    assert sqrt_zeta[0] == pytest.approx(math.sqrt(1 + (p * np.log(p)).sum() / math.log(8)))
+    same, _ = _conditioned_policy(uniform, kap, np.ones(3))
+    np.testing.assert_allclose(same, uniform)  # every view clear: pi' = pi
+    only_right = np.eye(8)[[1]]
+    kept, z = _conditioned_policy(only_right, kap, np.array([1.0, 0.0, 1.0]))
+    np.testing.assert_allclose(kept, only_right)  # every direction of its mass is ruled out: pi kept
+    np.testing.assert_allclose(z, [1.0])
+
+
+@pytest.mark.parametrize(("visibility", "expected"), [([1.0, 0.0, 1.0], "V2"), ([1.0, 1.0, 0.0], "V1")])
+def test_a_diffuse_policy_acquires_the_view_geometry_leaves_open(
+    toy: TaskKB, visibility: list[float], expected: str
+) -> None:
+    """A diffuse learned policy (zeta = 0) predicts no reveal, so the paper's screen defers; with
+    one of the two views blocked, the conditioned policy concentrates on the other, which passes."""
+    req = _req(view_visibility=np.array(visibility), current_visibility=1.0)
+    ours = ViewSelector(toy, Diffuse(toy), LATTICE).select(req)
+    assert ours.action == "acquire" and ours.view_id == expected
+    assert ours.decidability[LATTICE.ids.index(expected)] > ours.current_decidability + 0.02 + 0.05
+    for cfg in (SelectionConfig(geometric_policy=False), SelectionConfig(line_of_sight=False)):
+        assert ViewSelector(toy, Diffuse(toy), LATTICE, cfg).select(req).action == "defer"
+    clear = _req(view_visibility=np.ones(3), current_visibility=1.0)
+    assert ViewSelector(toy, Diffuse(toy), LATTICE).select(clear).action == "defer"  # nothing to tell apart
+
+
+def test_readable_share_maps_visible_shares() -> None:
+    sel = ViewSelector(parse_kb(KB_DATA), OneHot(parse_kb(KB_DATA)), LATTICE)
+    np.testing.assert_allclose(sel._readable(np.array([0.0, 0.5, 0.75, 1.0, 1.2]), 5), [0, 0, 0.5, 1, 1])
+    with pytest.raises(ValueError):
+        SelectionConfig(readable_share=1.0)
