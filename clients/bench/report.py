@@ -143,7 +143,17 @@ def write_report(results: dict[str, Any], out: Path) -> list[Path]:
         "| candidates | p50 ms | p95 ms |",
         "|---|---|---|",
     ]
-    lines += [f"| {k} | {_fmt(v['p50'])} | {_fmt(v['p95'])} |" for k, v in sel.items()]
+    with_sight = results.get("selection_ms_by_candidates_with_sight") or {}
+    if with_sight:
+        lines[-2:] = [
+            "| candidates | p50 ms | p95 ms | with line of sight p50 ms | p95 ms |",
+            "|---|---|---|---|---|",
+        ]
+    lines += [
+        f"| {k} | {_fmt(v['p50'])} | {_fmt(v['p95'])} |"
+        + (f" {_fmt(with_sight[k]['p50'])} | {_fmt(with_sight[k]['p95'])} |" if k in with_sight else "")
+        for k, v in sel.items()
+    ]
     lines += ["", f"Growth: p50 ~ candidates^{_fmt(slope)} from {sizes[0]} to {sizes[-1]}.", ""]
     los = results.get("line_of_sight_ms")
     if los:

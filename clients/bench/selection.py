@@ -26,9 +26,16 @@ _WARMUP = 3
 
 
 def measure_selection(
-    sizes: Sequence[int], runs: int, claim: str = "small_gear_inserted", task: str = "gearbox", seed: int = 0
+    sizes: Sequence[int],
+    runs: int,
+    claim: str = "small_gear_inserted",
+    task: str = "gearbox",
+    seed: int = 0,
+    line_of_sight: bool = False,
 ) -> dict[str, Summary]:
-    """``{str(candidates): {p50, p95, n}}`` of ``ViewSelector.select`` in milliseconds."""
+    """``{str(candidates): {p50, p95, n}}`` of ``ViewSelector.select`` in milliseconds; with
+    ``line_of_sight`` each request carries a random visible share per candidate (the extension's
+    readable share and geometry-conditioned policy run too)."""
     from inspection.preferences import PriorPreferences
     from inspection.selection import CandidateViews, SelectionRequest, ViewSelector
     from kb import load_kb, shipped_task
@@ -52,7 +59,15 @@ def measure_selection(
         times: list[float] = []
         for i in range(runs + _WARMUP):
             scores = {q: float(x) for q, x in zip(roles, rng.uniform(0, 0.6, len(roles)), strict=True)}
-            req = SelectionRequest(claim=claim, role_scores=scores, family="spatial_relation", **where)
+            sight: dict[str, object] = {}
+            if line_of_sight:
+                sight = {
+                    "view_visibility": rng.uniform(0, 1, size),
+                    "current_visibility": float(rng.uniform(0.3, 1)),
+                }
+            req = SelectionRequest(
+                claim=claim, role_scores=scores, family="spatial_relation", **where, **sight
+            )
             t0 = time.perf_counter()
             selector.select(req)
             if i >= _WARMUP:

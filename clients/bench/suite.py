@@ -177,6 +177,9 @@ def run_suite(config: SuiteConfig, log: Callable[[str], None] = print) -> dict[s
     results["selection_ms_by_candidates"] = measure_selection(
         config.candidate_sizes, 5 if config.quick else 50, seed=config.seed
     )
+    results["selection_ms_by_candidates_with_sight"] = measure_selection(
+        config.candidate_sizes, 5 if config.quick else 50, seed=config.seed, line_of_sight=True
+    )
     results["line_of_sight_ms"] = measure_line_of_sight(5 if config.quick else 50, seed=config.seed)
     log("learning time ...")
     results["learning"] = _learning(config, trace_dir, task)
