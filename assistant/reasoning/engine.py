@@ -172,7 +172,6 @@ class ReasoningEngine:
             "asked_claim": self._open_question(started),
             "last_claim": self._last_heard_claim(started),
             "current_step": self.current_step(),
-            "worked_ahead": self._worked_ahead(self.current_step()),
         }
 
     # -- evidence ----------------------------------------------------------------------------------
@@ -352,9 +351,7 @@ class ReasoningEngine:
 
         Without a part: the claim the assistant asked about (``_open_question``), then (for a
         correction) the claim of the response just heard ("no, that is wrong", ``_last_heard_claim``),
-        then - unless the operator has worked ahead (a later step's claim is decided,
-        :meth:`_worked_ahead`; a correction then asks back which part is wrong) - the only pending
-        claim of the current step, then - when the current step has nothing
+        then the only pending claim of the current step, then - when the current step has nothing
         pending (the operator has moved on before the proposal did) - the only claim not yet
         supported of the first open step in KB order, then the current step's only claim.
         """
@@ -371,8 +368,6 @@ class ReasoningEngine:
         if last is not None and self.memory.tracks(last):
             return last
         current = self.current_step()
-        if correcting and self._worked_ahead(current):
-            return None  # ask back: a guessed contradiction would send the operator back a step
         in_step = [c for c in pending if current is None or c in self.kb.step(current).claims]
         if len(in_step) == 1:
             return in_step[0]
@@ -391,26 +386,6 @@ class ReasoningEngine:
         if current is not None and len(self.kb.step(current).claims) == 1:
             return self.kb.step(current).claims[0]
         return None
-
-    def _worked_ahead(self, current: str | None) -> bool:
-        """A claim of a step after ``current`` is visually decided on the latest frame - supported,
-        contradicted, or support withheld only because its prerequisites are unverified - or
-        supported in memory: the operator may be on that step, so a bare correction cannot be
-        bound to the current step's claim by elimination."""
-        order = self.kb.step_order()
-        if current is None or current not in order:
-            return False
-        later = [c for sid in order[order.index(current) + 1 :] for c in self.kb.step(sid).claims]
-        for c in later:
-            seen = self.verdicts.get(c)
-            if seen is not None and (
-                seen.state in (ClaimState.SUPPORTED, ClaimState.CONTRADICTED)
-                or seen.reason == VerdictReason.PREREQUISITE_UNVERIFIED
-            ):
-                return True
-            if self.memory.tracks(c) and self.memory.state(c) == ClaimState.SUPPORTED:
-                return True
-        return False
 
     def on_intent(self, intent: IntentLike, t: float, started: float | None = None) -> Response:
         """Answer an utterance that ended at ``t`` and began at ``started`` (session clock)."""
@@ -491,11 +466,7 @@ class ReasoningEngine:
             options = tuple(
                 p for c in self.pending() if (p := self.kb.claim(c).entities.get("part")) is not None
             )
-            names = " or the ".join(self.kb.part(p).name for p in dict.fromkeys(options))
-            question = "Which part is wrong" if name == "correct" else "Which part do you mean"
-            return self.responder.clarify(
-                f"{question}: the {names}?" if names else f"{question}?", options, name
-            )
+            return self.responder.clarify("Which part do you mean?", options, name)
         if not self.memory.tracks(claim):
             return self.responder.clarify(
                 "That is not a step of this build. Which part do you mean?", (), name

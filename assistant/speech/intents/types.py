@@ -76,8 +76,6 @@ class IntentContext:
     asked_claim: str | None = None  # the claim of an open confirmation request
     current_step: str | None = None
     last_claim: str | None = None  # the claim the assistant's last response was about
-    # a later step's claim is visually decided: a bare correction is not bound to the current step
-    worked_ahead: bool = False
 
 
 def as_context(context: IntentContext | Mapping[str, Any] | None) -> IntentContext:
@@ -95,5 +93,4 @@ def as_context(context: IntentContext | Mapping[str, Any] | None) -> IntentConte
         asked_claim=str(asked) if asked else None,
         current_step=str(current) if current else None,
         last_claim=str(last) if last else None,
-        worked_ahead=bool(context.get("worked_ahead", False)),
     )

@@ -386,39 +386,3 @@ def test_a_confirmation_request_made_after_the_operator_began_is_not_what_they_a
     assert engine.intent_context(asked_at + 1.5)["asked_claim"] == "small_gear_inserted"
     late = asked_at + engine.config.answer_window_s + 1.0
     assert engine.intent_context(late)["asked_claim"] is None  # too long ago to be answered by a bare yes
-
-
-@pytest.mark.parametrize(
-    ("later", "bound"),
-    [("seen in place", None), ("not seen", "small_gear_inserted"), ("seen wrong", "large_gear_inserted")],
-)
-def test_a_bare_correction_asks_back_when_the_operator_has_worked_ahead(
-    later: str, bound: str | None
-) -> None:
-    """Step 2 is current and its small gear pending. With the large gear (step 3) seen in place -
-    support withheld only for its unverified prerequisite - "no, that is wrong" may be about either
-    gear: the assistant asks which part is wrong and changes nothing. With nothing of step 3 seen
-    it is about the small gear; with the large gear seen wrong the assistant's warning was heard
-    and the correction is about that."""
-    kb = gearbox()
-    engine = ReasoningEngine(kb)
-    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
-    frames = {
-        "seen in place": holding(kb, "large_gear_inserted"),
-        "not seen": {},
-        "seen wrong": refuted(kb, "large_gear_inserted"),
-    }[later]
-    t = 0.0
-    for _ in range(5):  # 1.25 s: too soon for a confirmation request about the small gear
-        t += 0.25
-        engine.on_evidence(evidence(t, frames))
-    assert engine.intent_context(t)["asked_claim"] is None
-    intent = IntentParser(kb).parse("No, that is wrong.", engine.intent_context(t))
-    response = engine.on_intent(intent, t + 1.0, t)
-    if bound is None:
-        assert response.clarify and set(response.options) == {"small_gear_t2", "large_gear_t3"}
-        assert response.text == "Which part is wrong: the small gear or the large gear?"
-        assert engine.memory.state("small_gear_inserted") == INS
-        assert engine.memory.state("large_gear_inserted") == INS
-    else:
-        assert not response.clarify and engine.memory.state(bound) == C

@@ -159,20 +159,3 @@ def test_request_check(text: str, part: str | None) -> None:
     intent = IntentParser(load_kb(shipped_task("gearbox"))).parse(text)
     assert intent.name == "request_check"
     assert intent.slots.part == part
-
-
-def test_a_bare_correction_while_the_operator_works_ahead_is_not_bound_by_elimination() -> None:
-    """The current step has one pending claim, but a later step's claim is visually decided: "no,
-    that is wrong" may be about either, so the parser leaves the claim open; a question the
-    assistant asked, or a part named, still binds it; a confirmation is not affected."""
-    step2 = IntentContext(pending=("small_gear_inserted", "large_gear_inserted"), current_step="S2")
-    ahead = IntentContext(pending=step2.pending, current_step="S2", worked_ahead=True)
-    assert PARSER.parse("No, that is wrong.", step2).slots.claim == "small_gear_inserted"
-    assert PARSER.parse("No, that is wrong.", ahead).slots.claim is None
-    asked = IntentContext(
-        pending=step2.pending, current_step="S2", worked_ahead=True, asked_claim="small_gear_inserted"
-    )
-    assert PARSER.parse("No, that is wrong.", asked).slots.claim == "small_gear_inserted"
-    named = PARSER.parse("No, the large gear is wrong.", ahead)
-    assert named.slots.claim == "large_gear_inserted"
-    assert PARSER.parse("Yes, that is done.", ahead).slots.claim == "small_gear_inserted"
