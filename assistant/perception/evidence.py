@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from assistant.perception._errors import PerceptionError
 from assistant.perception.detector import Detector, DetectorConfig
 from assistant.perception.geometry import GeometryProvider
-from assistant.perception.roles import Absence, claim_role_evidence, slot_occupied
+from assistant.perception.roles import ABSENCE_MIN_TARGET, Absence, claim_role_evidence, slot_occupied
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
 from kb import TaskKB
@@ -47,6 +47,7 @@ class PerceptionConfig(BaseModel):
     # until the part itself is seen away from its target).
     absence_weight: float = Field(default=1.0, ge=0.0, le=1.0)
     absence_memory_s: float | None = Field(default=3.0, ge=0.0)
+    absence_min_target: float = Field(default=ABSENCE_MIN_TARGET, ge=0.0, le=1.0)  # a target seen this surely
 
 
 def layout_embedding(
@@ -131,7 +132,7 @@ class PerceptionPipeline:
                 del self._in_slot[claim_id]  # seen away from its target: moved, not hidden
                 seen = None
         recent = seen is not None and (memory is None or (t_ns - seen) / 1e9 <= memory)
-        return Absence(weight=weight, recent=recent)
+        return Absence(weight=weight, recent=recent, min_target=self.config.absence_min_target)
 
     def process(
         self,

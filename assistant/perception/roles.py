@@ -23,8 +23,8 @@ When even that detection is far from the target (near < ``FAR_NEAR``) it is not 
 identity says nothing about the slot (identity roles unobserved), and its relation cues count only
 as much as it is the claim's own part (score x the part's share of the family probability).
 
-Absence (``absence`` given, claims with a target): a target seen clearly (confidence >=
-``ABSENCE_MIN_TARGET``) with no detection of the part's family near it is evidence that the part is
+Absence (``absence`` given, claims with a target): a target seen (confidence >=
+``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family near it is evidence that the part is
 not in its slot - the housing with no cover on it shows the cover is not seated, which the frame
 decides as surely as a cover seen on the table. Unless the caller says the part was near the target
 a moment ago (``Absence.recent``: it may be hidden behind a hand, not gone - occlusion must give
@@ -55,7 +55,10 @@ __all__ = [
 
 _UNOBSERVED = RoleEvidence(score=0.0, support=0.5)
 FAR_NEAR = 0.35  # near-belief below which a detection is not in the target's slot
-ABSENCE_MIN_TARGET = 0.6  # target confidence from which an empty slot counts as seen empty
+# default target confidence from which an empty slot counts as seen empty (tuning seeds 110-119:
+# observable agreement 0.678 at 0.6, 0.695 at 0.45, 0.700 at 0.3, false support and contradiction
+# unchanged; a faint target gives a faint cue, score = weight x confidence)
+ABSENCE_MIN_TARGET = 0.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +67,7 @@ class Absence:
 
     weight: float = 1.0
     recent: bool = False  # the part was near the target a moment ago: hidden, not known absent
+    min_target: float = ABSENCE_MIN_TARGET  # target confidence from which the slot counts as seen
 
 
 def part_family(kb: TaskKB, part_id: str) -> list[str]:
@@ -179,7 +183,7 @@ def claim_role_evidence(
         absence is not None
         and not absence.recent
         and tgt is not None
-        and tgt.confidence >= ABSENCE_MIN_TARGET
+        and tgt.confidence >= absence.min_target
         and (slot is None or far)
         and not _covered(kb, claim_id, detections, tgt)
     ):

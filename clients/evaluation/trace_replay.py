@@ -66,6 +66,7 @@ class ReplayOptions(BaseModel):
     slot_near_target: bool | None = None  # None: the perception default
     absence_weight: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
+    absence_min_target: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     speech: Literal["rerun", "recorded"] = "rerun"
     # the service's parser: the rules with the learned intent classifier (assistant.config.IntentSettings)
     intent_classifier: bool = True
@@ -210,6 +211,8 @@ def _evidence_source(
         config = config.model_copy(update={"absence_weight": options.absence_weight})
     if options.absence_memory_s is not None:
         config = config.model_copy(update={"absence_memory_s": options.absence_memory_s})
+    if options.absence_min_target is not None:
+        config = config.model_copy(update={"absence_min_target": options.absence_min_target})
     provider = KnownPoseProvider(intrinsics=rec.info.intrinsics if rec.info is not None else None)
     pipeline = PerceptionPipeline(kb, config, provider, Detector(options.weights, det_cfg))
     pose_times = [p.t_ns for p in rec.poses]

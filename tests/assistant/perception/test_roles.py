@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from assistant.perception import claim_role_evidence, part_family
 from kb import load_kb, shipped_task
 from protocols import Detection
@@ -96,9 +98,15 @@ def test_a_clearly_seen_empty_slot_observes_the_relation_roles_against_the_claim
     # the same frame without the cue, or with the part seen in its slot a moment ago (hidden, not
     # gone), or with a faint target: nothing is observed
     for absence, target in ((None, HOUSING), (Absence(recent=True), HOUSING),
-                            (Absence(), HOUSING.model_copy(update={"confidence": 0.4}))):  # fmt: skip
+                            (Absence(), HOUSING.model_copy(update={"confidence": 0.25}))):  # fmt: skip
         ev = claim_role_evidence(KB, claim.id, [target], slot_near_target=True, absence=absence)
         assert all(r.score == 0.0 for r in ev.roles.values())
+    # a target seen at 0.4 counts from the default 0.3 on, not from a stricter 0.6; its cue is weak
+    dim = HOUSING.model_copy(update={"confidence": 0.4})
+    ev = claim_role_evidence(KB, claim.id, [dim], slot_near_target=True, absence=Absence())
+    assert max(r.score for r in ev.roles.values()) == pytest.approx(0.4)
+    strict = claim_role_evidence(KB, claim.id, [dim], slot_near_target=True, absence=Absence(min_target=0.6))
+    assert all(r.score == 0.0 for r in strict.roles.values())
 
 
 def test_a_later_part_on_the_target_hides_the_slot() -> None:
