@@ -105,6 +105,9 @@ class RoleEvidence(_Frozen):
 
 class ClaimEvidence(_Frozen):
     roles: dict[str, RoleEvidence] = Field(default_factory=dict)
+    # a part of the claim's family (or its track, hidden a moment ago) near the target on this
+    # frame; None: the claim has no target or the target is not seen
+    slot_occupied: bool | None = None
 
 
 class Evidence(Message):

@@ -24,7 +24,7 @@ from assistant.perception.roles import ABSENCE_MIN_TARGET, Absence, claim_role_e
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
 from kb import TaskKB
-from protocols import CameraGeometry, Detection, Evidence, TrackState
+from protocols import CameraGeometry, Detection, Evidence
 
 __all__ = ["PerceptionConfig", "PerceptionPipeline", "layout_embedding"]
 
@@ -112,7 +112,7 @@ class PerceptionPipeline:
         self.identity.reset()
 
     def _absence(
-        self, claim_id: str, dets: list[Detection], tracks: list[TrackState], t_ns: int
+        self, claim_id: str, dets: list[Detection], occupied: bool | None, t_ns: int
     ) -> Absence | None:
         """The absence cue of one claim on this frame (``roles.py``): the part counts as hidden
         while it was seen in its slot (a detection or a lost track near the target) within
@@ -121,7 +121,6 @@ class PerceptionPipeline:
         weight = self.config.absence_weight
         if weight <= 0:
             return None
-        occupied = slot_occupied(self.kb, claim_id, [*dets, *(t for t in tracks if t.lost > 0)])
         if occupied:
             self._in_slot[claim_id] = t_ns
         memory = self.config.absence_memory_s
@@ -167,12 +166,14 @@ class PerceptionPipeline:
         if unknown:
             raise PerceptionError("unknown_claim", f"claims not in task {self.kb.task!r}: {unknown}")
         near = self.config.slot_near_target
-        claim_ev = {
-            cid: claim_role_evidence(
-                self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, tracks, t_ns)
+        hidden = [t for t in tracks if t.lost > 0]
+        claim_ev = {}
+        for cid in wanted:
+            occupied = slot_occupied(self.kb, cid, [*dets, *hidden])  # seen, or hidden a moment ago
+            ev = claim_role_evidence(
+                self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns)
             )
-            for cid in wanted
-        }
+            claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
         h, w = rgb.shape[:2]
         lost = sum(1 for t in tracks if t.lost > 0)
         occlusion = lost / len(tracks) if tracks else 0.0

@@ -162,6 +162,9 @@ class ReasoningConfig(_Config):
     answer_window_s: float = Field(default=10.0, gt=0.0)
     reply_window_s: float = Field(default=3.0, gt=0.0)
     reaction_s: float = Field(default=1.0, ge=0.0)
+    # a bare yes / no with nothing asked is about the part put in its slot at most this long before
+    # the operator began (ReasoningEngine._acted_claim, assistant/reasoning/arrivals.py)
+    acted_window_s: float = Field(default=6.0, ge=0.0)
 
     @classmethod
     def live(cls) -> Self:

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Literal
 
+from assistant.reasoning.arrivals import SlotArrivals
 from assistant.reasoning.config import ReasoningConfig
 from assistant.reasoning.gate import ContextGate
 from assistant.reasoning.memory import ClaimChange, Memory
@@ -121,6 +122,7 @@ class ReasoningEngine:
         self._asked: set[str] = set()
         self._smoothed: set[str] = set()
         self._warned: set[str] = set()  # claims warned about since they were last supported
+        self.arrivals = SlotArrivals()  # which claim's part the operator has just put in place
         self.t0: float | None = t0  # session start; None = the first event's time
         self.t = t0 or 0.0
         self.proposal: Proposal = self.proposer.propose(None, self.memory, self.t)  # before any frame
@@ -172,6 +174,7 @@ class ReasoningEngine:
             "asked_claim": self._open_question(started),
             "last_claim": self._last_heard_claim(started),
             "current_step": self.current_step(),
+            "acted_claim": self._acted_claim(started),
         }
 
     # -- evidence ----------------------------------------------------------------------------------
@@ -179,6 +182,7 @@ class ReasoningEngine:
         t = evidence.t_ns / 1e9
         self._clock(t)
         self.evidence = evidence
+        self.arrivals.update(evidence.claims, t)
         verifier = self.verifier
         proposal: Proposal | None = None
         if self.config.verify_all_claims:
@@ -319,7 +323,8 @@ class ReasoningEngine:
         """The claim of the confirmation request the operator may be answering: heard before the
         operator began, at most ``answer_window_s`` earlier, still insufficient, and not superseded
         by a later heard response about another claim ("check this: the large gear..." after "is
-        the small gear in?" makes "no, that is wrong" about the large gear)."""
+        the small gear in?" makes "no, that is wrong" about the large gear), nor by another claim's
+        part put in place since (the operator answers with what they did)."""
         ref, heard = self._heard(started)
         for i in range(len(heard) - 1, -1, -1):
             said = heard[i]
@@ -332,17 +337,43 @@ class ReasoningEngine:
                 return None
             if any(later.claim is not None and later.claim != asked for later in heard[i + 1 :]):
                 return None
+            acted = self._acted_claim(started, since=said.t)
+            if acted is not None and acted != asked:
+                return None  # the operator put another part in place after the question
             return asked
         return None
 
     def _last_heard_claim(self, started: float | None = None) -> str | None:
         """The claim of the last response heard at most ``reply_window_s`` before the operator began
-        (a bare "no, that is wrong" retorts what was just said, not something said long before)."""
+        (a bare "no, that is wrong" retorts what was just said, not something said long before),
+        unless the operator has put another claim's part in place since."""
         ref, heard = self._heard(started)
         for said in reversed(heard):
             if said.claim is not None:
-                return said.claim if ref - said.t <= self.config.reply_window_s else None
+                if ref - said.t > self.config.reply_window_s:
+                    return None
+                acted = self._acted_claim(started, since=said.t)
+                return (
+                    said.claim if acted is None or acted == said.claim else None
+                )  # a part put in place since
         return None
+
+    def _acted_claim(self, started: float | None = None, since: float | None = None) -> str | None:
+        """The claim whose part arrived in its slot last, at most ``acted_window_s`` before the
+        operator began (``arrivals``): what a bare yes or no is about when nothing was asked.
+
+        Only claims of the first open step and the step after it count: operators work in order,
+        at most a step ahead of what is verified, and a part misread as a later step's part near
+        the target must not capture the answer."""
+        order = self.kb.step_order()
+        first = self.memory.first_open_step()
+        if first is None:
+            return None
+        i = order.index(first)
+        among = {c for sid in order[i : i + 2] for c in self.kb.step(sid).claims}
+        ref = self.t if started is None else started
+        window = self.config.acted_window_s if since is None else min(self.config.acted_window_s, ref - since)
+        return self.arrivals.latest(ref, window, among)
 
     def resolve_claim(
         self, part: str | None, *, correcting: bool = False, started: float | None = None
@@ -351,7 +382,9 @@ class ReasoningEngine:
 
         Without a part: the claim the assistant asked about (``_open_question``), then (for a
         correction) the claim of the response just heard ("no, that is wrong", ``_last_heard_claim``),
-        then the only pending claim of the current step, then - when the current step has nothing
+        then the claim whose part the operator has just put in place (``_acted_claim``: operators
+        speak of what they just did, whichever step the proposal shows), then the only pending
+        claim of the current step, then - when the current step has nothing
         pending (the operator has moved on before the proposal did) - the only claim not yet
         supported of the first open step in KB order, then the current step's only claim.
         """
@@ -367,6 +400,9 @@ class ReasoningEngine:
         last = self._last_heard_claim(started) if correcting else None
         if last is not None and self.memory.tracks(last):
             return last
+        acted = self._acted_claim(started)
+        if acted is not None:
+            return acted
         current = self.current_step()
         in_step = [c for c in pending if current is None or c in self.kb.step(current).claims]
         if len(in_step) == 1:

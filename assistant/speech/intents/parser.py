@@ -637,6 +637,8 @@ class IntentParser:
         context_claim = ctx.asked_claim
         if context_claim is None and name == "correct" and ctx.last_claim in self.terms.claim_words:
             context_claim = ctx.last_claim  # "no, that is wrong" is about what was just said
+        if context_claim is None and ctx.acted_claim in self.terms.claim_words:
+            context_claim = ctx.acted_claim  # else about the part the operator has just put in place
         if context_claim is None:
             in_step = [
                 c for c in ctx.pending if ctx.current_step is None or c in kb.step(ctx.current_step).claims

@@ -76,6 +76,7 @@ class IntentContext:
     asked_claim: str | None = None  # the claim of an open confirmation request
     current_step: str | None = None
     last_claim: str | None = None  # the claim the assistant's last response was about
+    acted_claim: str | None = None  # the claim whose part the operator has just put in place
 
 
 def as_context(context: IntentContext | Mapping[str, Any] | None) -> IntentContext:
@@ -88,9 +89,11 @@ def as_context(context: IntentContext | Mapping[str, Any] | None) -> IntentConte
     asked = context.get("asked_claim")
     current = context.get("current_step")
     last = context.get("last_claim")
+    acted = context.get("acted_claim")
     return IntentContext(
         pending=tuple(str(c) for c in pending),
         asked_claim=str(asked) if asked else None,
         current_step=str(current) if current else None,
         last_claim=str(last) if last else None,
+        acted_claim=str(acted) if acted else None,
     )

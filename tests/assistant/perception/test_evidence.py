@@ -108,3 +108,24 @@ def test_a_part_seen_in_its_slot_counts_as_hidden_for_the_absence_memory(pipe: P
     assert all(empty for t_s, empty in seen if t_s > memory + 1.0)  # the empty slot is seen
     pipe.reset()
     assert roles(0.0, [housing])["insertion"].support == 0.0  # never seen in the slot
+
+
+def test_each_claim_says_whether_its_slot_holds_a_part(pipe: PerceptionPipeline) -> None:
+    """slot_occupied: a part of the family near the target (or its track hidden a moment ago); False
+    for a target seen with nothing near it; None without the target."""
+    from protocols import Detection
+
+    housing = Detection(label="housing_t5", class_id=0, box=(100, 100, 220, 170), confidence=0.9)
+    gear = Detection(label="large_gear_t3", class_id=4, box=(150, 110, 200, 140), confidence=0.9)
+    far = gear.model_copy(update={"box": (10.0, 200.0, 40.0, 230.0)})
+    rgb = np.zeros((240, 320, 3), dtype=np.uint8)
+
+    def occupied(dets: list[Detection]) -> bool | None:
+        pipe.reset()
+        ev = pipe.process(rgb, t_ns=0, detections=dets, claims=["large_gear_inserted"])
+        return ev.claims["large_gear_inserted"].slot_occupied
+
+    assert occupied([housing, gear]) is True
+    assert occupied([housing, far]) is False
+    assert occupied([housing]) is False
+    assert occupied([gear]) is None

@@ -386,3 +386,68 @@ def test_a_confirmation_request_made_after_the_operator_began_is_not_what_they_a
     assert engine.intent_context(asked_at + 1.5)["asked_claim"] == "small_gear_inserted"
     late = asked_at + engine.config.answer_window_s + 1.0
     assert engine.intent_context(late)["asked_claim"] is None  # too long ago to be answered by a bare yes
+
+
+def _slot_frames(engine: ReasoningEngine, t: float, n: int, occupied: dict[str, bool]) -> float:
+    from protocols import ClaimEvidence, Evidence
+
+    for _ in range(n):
+        t += 0.1
+        claims = {c: ClaimEvidence(slot_occupied=o) for c, o in occupied.items()}
+        engine.on_evidence(Evidence(t_ns=round(t * 1e9), claims=claims))
+    return t
+
+
+@pytest.mark.parametrize("large_gear_arrives", [True, False])
+def test_a_bare_correction_is_about_the_part_just_put_in_place(large_gear_arrives: bool) -> None:
+    """Step 2 is current (its small gear pending) when the operator puts the large gear on its shaft
+    and says "no, that is wrong": the correction is about the large gear, whatever step the
+    proposal shows; without that arrival it is about the small gear, by elimination."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    t = _slot_frames(engine, 0.0, 5, {"small_gear_inserted": False, "large_gear_inserted": False})
+    t = _slot_frames(engine, t, 5, {"small_gear_inserted": False, "large_gear_inserted": large_gear_arrives})
+    assert engine.intent_context(t)["asked_claim"] is None
+    intent = IntentParser(kb).parse("No, that is wrong.", engine.intent_context(t))
+    engine.on_intent(intent, t + 1.0, t)
+    bound, other = (
+        ("large_gear_inserted", "small_gear_inserted")
+        if large_gear_arrives
+        else ("small_gear_inserted", "large_gear_inserted")
+    )
+    assert engine.memory.state(bound) == C and engine.memory.state(other) == INS
+
+
+def test_a_part_put_in_place_after_a_question_supersedes_it() -> None:
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    weak = {"small_gear_inserted": {"identity_disambiguation": (0.9, 0.9), "insertion": (0.1, 0.5)}}
+    t = 0.0
+    for _ in range(12):  # the small gear stays undecided: the operator is asked about it
+        t += 0.25
+        engine.on_evidence(evidence(t, weak))
+    assert engine.intent_context(t + 1.5)["asked_claim"] == "small_gear_inserted"
+    t = _slot_frames(engine, t, 4, {"large_gear_inserted": False})
+    t = _slot_frames(engine, t, 3, {"large_gear_inserted": True})  # then the large gear goes on
+    ctx = engine.intent_context(t)
+    assert ctx["asked_claim"] is None and ctx["acted_claim"] == "large_gear_inserted"
+    intent = IntentParser(kb).parse("No, that is wrong.", ctx)
+    engine.on_intent(intent, t + 1.0, t)
+    assert engine.memory.state("large_gear_inserted") == C
+    assert engine.memory.state("small_gear_inserted") == INS
+
+
+def test_a_part_of_a_step_two_ahead_does_not_capture_the_answer() -> None:
+    """A cover read near the housing while step 2 is open (a misread carried part) is not what the
+    operator speaks of: only the first open step and the one after it count."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    t = _slot_frames(engine, 0.0, 4, {"cover_seated": False})
+    t = _slot_frames(engine, t, 3, {"cover_seated": True})
+    assert engine.intent_context(t)["acted_claim"] is None
+    intent = IntentParser(kb).parse("No, that is wrong.", engine.intent_context(t))
+    engine.on_intent(intent, t + 1.0, t)
+    assert engine.memory.state("small_gear_inserted") == C and engine.memory.state("cover_seated") == INS

@@ -1,0 +1,56 @@
+"""Which claim's part the operator has just put in place: slot arrivals from the evidence stream.
+
+A bare "yes, it's in" or "no, that is wrong" with nothing asked and nothing just said is about
+what the operator has just done. The perception layer says per frame whether a claim's slot holds
+a part of its family (``ClaimEvidence.slot_occupied``: a detection, or a track hidden a moment ago,
+near the target). An *arrival* is the first occupied frame after the slot was seen empty on at
+least ``empty_frames`` frames in a row (one missed detection is not an empty slot). The latest
+arrival within ``window_s`` before the operator began speaking names the claim.
+
+Choices: a slot occupied from the first frame it is seen is not an arrival (the part was there
+before the session looked); a slot not seen (no target: ``None``) neither empties nor fills it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from protocols import ClaimEvidence
+
+__all__ = ["SlotArrivals"]
+
+
+class SlotArrivals:
+    """Per claim: consecutive empty frames and the time of the latest arrival (session clock, s)."""
+
+    def __init__(self, empty_frames: int = 3) -> None:
+        if empty_frames < 1:
+            raise ValueError(f"empty_frames must be >= 1, got {empty_frames}")
+        self.empty_frames = empty_frames
+        self._empty: dict[str, int] = {}
+        self._arrived: dict[str, float] = {}
+
+    def update(self, claims: Mapping[str, ClaimEvidence], t: float) -> None:
+        for cid, ev in claims.items():
+            occupied = ev.slot_occupied
+            if occupied is None:
+                continue
+            if occupied:
+                if self._empty.get(cid, 0) >= self.empty_frames:
+                    self._arrived[cid] = t
+                self._empty[cid] = 0
+            else:
+                self._empty[cid] = self._empty.get(cid, 0) + 1
+
+    def latest(self, ref: float, window_s: float, among: set[str] | None = None) -> str | None:
+        """The claim whose part arrived last, at most ``window_s`` before ``ref`` (and not after it)."""
+        recent = [
+            (t, cid)
+            for cid, t in self._arrived.items()
+            if ref - window_s <= t <= ref and (among is None or cid in among)
+        ]
+        return max(recent)[1] if recent else None
+
+    def reset(self) -> None:
+        self._empty.clear()
+        self._arrived.clear()

@@ -1,0 +1,43 @@
+"""Slot arrivals: which claim's part the operator has just put in place (assistant.reasoning.arrivals)."""
+
+from __future__ import annotations
+
+import pytest
+
+from assistant.reasoning.arrivals import SlotArrivals
+from protocols import ClaimEvidence
+
+
+def _feed(arrivals: SlotArrivals, states: list[bool | None], claim: str = "c", t0: float = 0.0) -> None:
+    for i, occupied in enumerate(states):
+        arrivals.update({claim: ClaimEvidence(slot_occupied=occupied)}, t0 + 0.1 * i)
+
+
+def test_an_arrival_is_the_first_occupied_frame_after_an_empty_slot() -> None:
+    a = SlotArrivals(empty_frames=3)
+    _feed(a, [False, False, False, True, True])  # arrives at 0.3 s
+    assert a.latest(1.0, 6.0) == "c"
+    assert a.latest(0.25, 6.0) is None  # not after the reference time
+    assert a.latest(7.0, 6.0) is None  # too long ago
+
+
+def test_no_arrival_without_a_slot_seen_empty_long_enough() -> None:
+    a = SlotArrivals(empty_frames=3)
+    _feed(a, [True, True, False, True])  # occupied from the start, one missed detection
+    assert a.latest(1.0, 6.0) is None
+    b = SlotArrivals(empty_frames=3)
+    _feed(b, [False, False, None, None, False, True])  # an unseen target neither empties nor fills
+    assert b.latest(1.0, 6.0) == "c"
+
+
+def test_the_latest_arrival_among_the_allowed_claims() -> None:
+    a = SlotArrivals(empty_frames=1)
+    _feed(a, [False, True], claim="early")
+    _feed(a, [False, True], claim="late", t0=1.0)
+    assert a.latest(2.0, 6.0) == "late"
+    assert a.latest(2.0, 6.0, among={"early"}) == "early"
+    assert a.latest(2.0, 0.5) is None  # "late" arrived at 1.1 s, 0.9 s before
+    a.reset()
+    assert a.latest(2.0, 6.0) is None
+    with pytest.raises(ValueError, match="empty_frames"):
+        SlotArrivals(empty_frames=0)
