@@ -9,6 +9,7 @@ samples, never in wall time.
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -192,12 +193,16 @@ class _SlowPartials:
 
 
 class _Recording:
+    """The intent judge, signalling once its judgement is made (not when it starts: on a loaded
+    machine the judgement itself takes a while, and audio fed meanwhile would count as delay)."""
+
     def __init__(self) -> None:
         self.judged = threading.Event()
 
     def is_complete(self, text: str, audio: np.ndarray | None = None) -> bool:
+        complete = IntentTurnJudge(PARSER).is_complete(text, audio)
         self.judged.set()
-        return IntentTurnJudge(PARSER).is_complete(text, audio)
+        return complete
 
 
 def test_a_partial_running_into_the_pause_does_not_delay_the_early_end(whisper_stt: WhisperSTT) -> None:
@@ -216,6 +221,10 @@ def test_a_partial_running_into_the_pause_does_not_delay_the_early_end(whisper_s
             pipeline.feed(audio[i : i + CHUNK], round(i * 1e9 / RATE))
             if pipeline.stats.speculative > before:  # a pause decode started: let it finish
                 assert judge.judged.wait(30)
+            # the glasses stream at real time; fed as fast as the loop runs, the audio would outrun
+            # the recognition thread on a loaded machine (a partial still queued, not yet running,
+            # holds the pause decode back) - streamed at twice real time here
+            time.sleep(CHUNK / RATE / 2)
             if stop_at is None and any(isinstance(e, UtteranceStopped) for e in events):
                 stop_at = i + CHUNK
                 break
