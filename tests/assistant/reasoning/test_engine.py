@@ -293,15 +293,24 @@ def test_view_direction_words(azimuth: float | None, elevation: float, words: st
     assert Wording.view_direction(azimuth, elevation) == words
 
 
-def test_a_later_warning_supersedes_an_open_question_for_a_bare_correction() -> None:
-    kb = gearbox()
-    engine = ReasoningEngine(kb)
+WEAK_SMALL_GEAR = {"small_gear_inserted": {"identity_disambiguation": (0.9, 0.9), "insertion": (0.1, 0.5)}}
+
+
+def _asked_about_the_small_gear() -> tuple[ReasoningEngine, float]:
+    """Step 1 done, the small gear undecided for 3 s: the operator is asked about it."""
+    engine = ReasoningEngine(gearbox())
     engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
-    weak = {"small_gear_inserted": {"identity_disambiguation": (0.9, 0.9), "insertion": (0.1, 0.5)}}
     t = 0.0
-    for _ in range(12):  # the small gear stays undecided: the operator is asked about it
+    for _ in range(12):
         t += 0.25
-        engine.on_evidence(evidence(t, weak))
+        engine.on_evidence(evidence(t, WEAK_SMALL_GEAR))
+    return engine, t
+
+
+def test_a_later_warning_supersedes_an_open_question_for_a_bare_correction() -> None:
+    engine, t = _asked_about_the_small_gear()
+    kb = engine.kb
+    weak = WEAK_SMALL_GEAR
     assert engine.intent_context()["asked_claim"] == "small_gear_inserted"
     warnings = []
     for _ in range(8):  # then the large gear is seen on the wrong shaft: "check this: ..."
@@ -420,14 +429,8 @@ def test_a_bare_correction_is_about_the_part_just_put_in_place(large_gear_arrive
 
 
 def test_a_part_put_in_place_after_a_question_supersedes_it() -> None:
-    kb = gearbox()
-    engine = ReasoningEngine(kb)
-    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
-    weak = {"small_gear_inserted": {"identity_disambiguation": (0.9, 0.9), "insertion": (0.1, 0.5)}}
-    t = 0.0
-    for _ in range(12):  # the small gear stays undecided: the operator is asked about it
-        t += 0.25
-        engine.on_evidence(evidence(t, weak))
+    engine, t = _asked_about_the_small_gear()
+    kb = engine.kb
     assert engine.intent_context(t + 1.5)["asked_claim"] == "small_gear_inserted"
     t = _slot_frames(engine, t, 4, {"large_gear_inserted": False})
     t = _slot_frames(engine, t, 3, {"large_gear_inserted": True})  # then the large gear goes on
