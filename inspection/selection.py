@@ -101,8 +101,9 @@ class SelectionConfig(BaseModel):
     clause_screening: bool = True  # off: acquire on S_view alone (ablation)
     quality: float = Field(default=1.0, ge=0.0, le=1.0)  # Q of a calibrated robot pose (Eq. record_kernel)
     snap_deg: float = Field(default=1.0, ge=0.0)  # a camera this close to a lattice view is at that view
-    # extension (module docstring): scale each candidate's reveal G_{t,k}, L_kq by its predicted
-    # line-of-sight visibility when the request carries one; off: the paper's F_kq in the loss only
+    # extension (module docstring): with a line-of-sight prediction in the request, scale each
+    # candidate's reveal G_{t,k}, L_kq by its readable share and (geometric_policy) condition pi on
+    # it; off: the paper's F_kq in the preservation loss only
     line_of_sight: bool = True
     # the visible share below which a region reads nothing (module docstring: rho_k)
     readable_share: float = Field(default=0.5, ge=0.0, lt=1.0)
@@ -159,7 +160,7 @@ class SelectionRequest:
     current_elevation_deg: float | None = None
     visibility_ratio: np.ndarray | None = None  # F_kq, shape (K, Q) in ``ViewSelector.roles`` order
     # predicted visible share of the claim's region from each candidate, (K,), and from the current
-    # view (``inspection.visibility``); gives F_k = visibility_k / current when visibility_ratio is None
+    # view (``inspection.visibility``); gives F_k = rho_k / rho_t when visibility_ratio is None
     view_visibility: np.ndarray | None = None
     current_visibility: float | None = None
 
@@ -383,8 +384,9 @@ class ViewSelector:
 
         cost = motion_cost(d_yaw, d_el)  # d(V_t, V_k)
         kap = kappa(d_yaw, d_el, cfg.kappa_power)  # kappa(dv, Delta_tk), (K, 8)
-        extend = cfg.line_of_sight and req.view_visibility is not None
-        sight = self._readable(req.view_visibility, k) if extend else np.ones(k)  # rho_k (extension)
+        rho = None if req.view_visibility is None else self._readable(req.view_visibility, k)  # rho_k
+        extend = cfg.line_of_sight and rho is not None
+        sight = rho if extend else np.ones(k)  # scales the reveal (extension)
         policy, sqrt_zeta = plan.policy, plan.sqrt_zeta
         if extend and cfg.geometric_policy:
             policy, sqrt_zeta = _conditioned_policy(plan.policy, kap, sight)  # pi', sqrt(zeta')
@@ -410,9 +412,9 @@ class ViewSelector:
         d_nu = ((1.0 - v) * sqrt_zeta * plan.compat)[:, None] * lift_hat
         if req.visibility_ratio is not None:
             ratio = np.clip(np.asarray(req.visibility_ratio, dtype=float).T, *cfg.visibility_ratio_clip)
-        elif req.view_visibility is not None and req.current_visibility is not None:
+        elif rho is not None and req.current_visibility is not None:
             now = float(self._readable(np.array([req.current_visibility]), 1)[0])
-            f_k = self._readable(req.view_visibility, k) / max(now, 1e-6)  # F_kq = rho_k / rho_t
+            f_k = rho / max(now, 1e-6)  # F_kq = rho_k / rho_t
             ratio = np.broadcast_to(np.clip(f_k, *cfg.visibility_ratio_clip), (len(plan.roles), k))
         else:
             ratio = np.ones((len(plan.roles), k))  # unavailable geometry: F_kq = 1

@@ -171,9 +171,12 @@ class InspectionWorker:
         self.endpoint = endpoint
         self.keys = KeySpace(config.site, config.prefix)
         self.selector = ViewSelector(kb, preferences, robot.lattice, config.selection)
-        lattice = robot.lattice
-        posed = lattice.intrinsics is not None and all(v.pose is not None for v in lattice.views)
-        self.visibility = LineOfSightVisibility(lattice, config.line_of_sight) if posed else None
+        try:
+            self.visibility: LineOfSightVisibility | None = LineOfSightVisibility(
+                robot.lattice, config.line_of_sight
+            )
+        except ValueError:  # a lattice without poses or intrinsics: select without line of sight
+            self.visibility = None
         self.metrics = WorkerMetrics()
         self.handled: list[HandledDeficit] = []
         self._cond = threading.Condition()

@@ -175,8 +175,7 @@ class PerceptionPipeline:
             )
             claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
         h, w = rgb.shape[:2]
-        lost = sum(1 for t in tracks if t.lost > 0)
-        occlusion = lost / len(tracks) if tracks else 0.0
+        occlusion = len(hidden) / len(tracks) if tracks else 0.0
         ev = Evidence(
             t_ns=int(t_ns),
             frame_index=self._frame,

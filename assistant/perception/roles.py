@@ -24,8 +24,8 @@ identity says nothing about the slot (identity roles unobserved), and its relati
 as much as it is the claim's own part (score x the part's share of the family probability).
 
 Absence (``absence`` given, claims with a target): a target seen (confidence >=
-``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family near it is evidence that the part is
-not in its slot - the housing with no cover on it shows the cover is not seated, which the frame
+``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family
+near it is evidence that the part is not in its slot - the housing with no cover on it shows the cover is not seated, which the frame
 decides as surely as a cover seen on the table. Unless the caller says the part was near the target
 a moment ago (``Absence.recent``: it may be hidden behind a hand, not gone - occlusion must give
 insufficient, never contradicted), the relation roles are observed against the claim: score =

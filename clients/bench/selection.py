@@ -81,7 +81,7 @@ def measure_line_of_sight(runs: int, seed: int = 0, claim: str = "small_gear_ins
     from clients.sim import load_world
     from clients.sim.lattice import LatticeConfig, draw_setup_state
     from clients.sim.nuisance import occluder_between
-    from clients.sim.robot import SimRobot
+    from clients.sim.robot import SimRobot, sim_lattice_spec
     from clients.sim.state import Nuisance
     from inspection.visibility import LineOfSightVisibility
 
@@ -90,9 +90,8 @@ def measure_line_of_sight(runs: int, seed: int = 0, claim: str = "small_gear_ins
     step = world.kb.step_of_claim(claim)
     assert step is not None
     state, _ = draw_setup_state(world, step.id, claim, LatticeConfig(), rng)
-    probe = SimRobot(world, state)
-    blocked = probe.lattice.views[int(rng.integers(1, len(probe.lattice.views)))]
-    probe.close()
+    views = sim_lattice_spec(world).views
+    blocked = views[int(rng.integers(1, len(views)))]
     assert blocked.pose is not None
     hand = occluder_between(world.spec.look_at, blocked.pose.position, rng, fraction=(0.3, 0.3))
     robot = SimRobot(world, state, Nuisance(props=[hand]))
