@@ -32,7 +32,8 @@ class TrackerConfig(BaseModel):
     track_buffer: int = Field(default=8, ge=1)
     match_thresh: float = Field(default=0.8, gt=0.0, le=1.0)
     fuse_score: bool = True
-    identity_keep: float = Field(default=0.0, ge=0.0, lt=1.0)  # IdentityAccumulator; 0 = per frame
+    # IdentityAccumulator (0 = per frame); 0.85 chosen on the live evaluation's tuning seeds 110-119
+    identity_keep: float = Field(default=0.85, ge=0.0, lt=1.0)
 
 
 class _Boxes:

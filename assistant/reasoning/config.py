@@ -148,6 +148,9 @@ class ReasoningConfig(_Config):
     warn_once: bool = False
     # A visual contradiction falls back to insufficient when the claim is no longer decidable.
     release_contradictions: bool = False
+    # A frame that observes none of a claim's roles (every e_tq = 0) may still decide it from the
+    # smoothed scores of earlier frames (True) or leaves it insufficient (False).
+    decide_unobserved: bool = True
     # Show a claim blocked by a contradicted prerequisite as contradicted (True) or insufficient.
     show_blocked_as_contradicted: bool = True
     # A live claim must stay insufficient this long before the operator is asked to confirm it.
@@ -173,13 +176,15 @@ class ReasoningConfig(_Config):
         falling back to insufficient, 8 frames on support, and a proposed step shown only after it
         led for 3 frames and 1.5 s; every step claim verified on every frame, so work that is visible
         settles whatever step is proposed, and the memory state shown except verified work whose
-        every cue is hidden (shown insufficient, still done in memory). Tuned on seeds 100-104 with
+        every cue is hidden (shown insufficient, still done in memory); a frame that observes none
+        of a claim's roles leaves it insufficient whatever the smoothed scores carry. Tuned on seeds 100-104 with
         ``evaluate live --rescore`` (figures in the evaluation report)."""
         return cls(
             verifier=VerifierConfig.live(),
             release_contradictions=True,
             warn_once=True,
             verify_all_claims=True,
+            decide_unobserved=False,
             shown="memory_in_view",
             hysteresis=HysteresisConfig(
                 support_frames=8,

@@ -9,6 +9,7 @@ from assistant.reasoning import (
     ReasoningConfig,
     ReasoningEngine,
     UnknownClaimError,
+    VerdictReason,
     VerifierConfig,
 )
 from assistant.speech.intents import IntentParser
@@ -454,3 +455,25 @@ def test_a_part_of_a_step_two_ahead_does_not_capture_the_answer() -> None:
     intent = IntentParser(kb).parse("No, that is wrong.", engine.intent_context(t))
     engine.on_intent(intent, t + 1.0, t)
     assert engine.memory.state("small_gear_inserted") == C and engine.memory.state("cover_seated") == INS
+
+
+@pytest.mark.parametrize("decide_unobserved", [True, False])
+def test_a_frame_that_sees_nothing_of_a_claim_does_not_settle_it(decide_unobserved: bool) -> None:
+    """A part carried past its slot and out of view: the support that the smoothed scores still
+    carry settles the claim only when unobserved frames may decide (the live preset says no)."""
+    kb = gearbox()
+    config = ReasoningConfig.live().model_copy(update={"decide_unobserved": decide_unobserved})
+    engine = ReasoningEngine(kb, config)
+    t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
+    passing = holding(kb, "housing_placed") | holding(kb, "small_gear_inserted")
+    t = _frames(engine, t, 8, passing)  # seen long enough to decide support on 6 frames of the 8
+    assert engine.memory.state("small_gear_inserted") == INS
+    states = []
+    for _ in range(8):  # then gone: no role of the claim is observed
+        t = _frames(engine, t, 1, holding(kb, "housing_placed"))
+        states.append(engine.memory.state("small_gear_inserted"))
+    if decide_unobserved:
+        assert S in states  # the smoothed scores alone completed the count
+    else:
+        assert set(states) == {INS}
+        assert engine.verdicts["small_gear_inserted"].reason == VerdictReason.WEAK
