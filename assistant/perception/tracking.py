@@ -32,8 +32,9 @@ class TrackerConfig(BaseModel):
     track_buffer: int = Field(default=8, ge=1)
     match_thresh: float = Field(default=0.8, gt=0.0, le=1.0)
     fuse_score: bool = True
-    # IdentityAccumulator (0 = per frame); 0.85 chosen on the live evaluation's tuning seeds 110-119
-    identity_keep: float = Field(default=0.85, ge=0.0, lt=1.0)
+    # IdentityAccumulator; 0 = per frame. Kept off: at 0.85 a wrong twin read as the right part in
+    # its slot kept that reading long enough to be shown supported (live evaluation, README)
+    identity_keep: float = Field(default=0.0, ge=0.0, lt=1.0)
 
 
 class _Boxes:

@@ -52,24 +52,3 @@ def test_identity_accumulated_along_a_track_outlasts_a_one_frame_flip() -> None:
     assert acc.update([untracked], {7})[0] == untracked
     off = IdentityAccumulator(names, keep=0.0)
     assert off.update([det(0.3)], {7})[0].label == "housing_t6"
-
-
-def test_the_default_tracker_accumulates_identity_along_tracks() -> None:
-    """The live default (identity_keep 0.85): a housing read as its twin on two frames in a row keeps
-    its identity; per-frame identity (keep 0) would flip."""
-    from assistant.perception.tracking import IdentityAccumulator, TrackerConfig
-    from protocols import Detection
-
-    names = {0: "housing_t5", 1: "housing_t6"}
-
-    def det(p5: float) -> Detection:
-        return Detection(label="housing_t5" if p5 >= 0.5 else "housing_t6", class_id=0 if p5 >= 0.5 else 1,
-                         box=(0, 0, 10, 10), confidence=0.5,
-                         class_probs={"housing_t5": p5, "housing_t6": 1 - p5}, track_id=3)  # fmt: skip
-
-    acc = IdentityAccumulator(names, TrackerConfig().identity_keep)
-    for _ in range(6):
-        acc.update([det(0.75)], {3})
-    for _ in range(2):
-        out = acc.update([det(0.2)], {3})[0]
-    assert out.label == "housing_t5"
