@@ -195,11 +195,8 @@ class ReasoningEngine:
         for cid in self._smoothed - set(to_score):  # a claim back in view later starts a fresh filter
             self.smoother.reset(cid)
         self._smoothed = set(to_score)
-        blind: set[str] = set()  # claims this frame observes none of the roles of
         for cid in to_score:
             raw = verifier.score(cid, evidence)
-            if not any(e > 0.0 for e in raw.role_scores.values()):
-                blind.add(cid)
             g_plus, g_minus = self.smoother.update(cid, raw.g_plus, raw.g_minus)
             scores[cid] = (
                 raw if (g_plus, g_minus) == (raw.g_plus, raw.g_minus) else _with_scores(raw, g_plus, g_minus)
@@ -209,7 +206,8 @@ class ReasoningEngine:
         changed: list[ClaimChange] = []
         for cid in checked:  # KB order: a prerequisite settled on this frame counts for the next claim
             decided = verifier.decide(scores[cid], support, self.memory.states)
-            if cid in blind and not self.config.decide_unobserved and decided.admissible:
+            unobserved = not any(e > 0.0 for e in scores[cid].role_scores.values())  # this frame's e_tq
+            if unobserved and not self.config.decide_unobserved and decided.admissible:
                 # the smoothed scores still carry earlier frames, but this frame shows nothing of the
                 # claim: it cannot settle it (a part carried past its slot and out of view)
                 decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
