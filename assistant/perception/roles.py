@@ -18,7 +18,10 @@ A role whose cue is unobserved gets score 0 and support 0.5 (no evidence either 
 
 Slot choice near the target (``slot_near_target=True``; a look-alike lying on the table must not
 stand for the part in the slot): the slot is the family detection with the highest
-``conf * (0.25 + 0.75 near)``, near being the scene-graph belief that it is close to the target.
+``conf * (0.25 + 0.75 near x contacting)``, near and contacting being the scene-graph beliefs that
+it is close to the target and that its box touches the target's. Contact counts because centre
+distance alone is loose: a cover lying just beside the housing is about as "near" as the one
+seated on it, and a confident reading of the one on the table stood for the seated one.
 When even that detection is far from the target (near < ``FAR_NEAR``) it is not in the slot: its
 identity says nothing about the slot (identity roles unobserved), and its relation cues count only
 as much as it is the claim's own part (score x the part's share of the family probability).
@@ -92,7 +95,12 @@ def _slot(dets: list[Detection], family: list[str], target: Detection | None) ->
         return None
     if target is None:
         return max(cands, key=lambda d: d.confidence)
-    return max(cands, key=lambda d: d.confidence * (0.25 + 0.75 * relation_scores(d.box, target.box)["near"]))
+
+    def in_slot(d: Detection) -> float:  # close to the target and touching it (module docstring)
+        rel = relation_scores(d.box, target.box)
+        return rel["near"] * rel["contacting"]
+
+    return max(cands, key=lambda d: d.confidence * (0.25 + 0.75 * in_slot(d)))
 
 
 def _clip(x: float) -> float:

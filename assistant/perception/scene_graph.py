@@ -13,7 +13,11 @@ they need no task knowledge and no calibration. Each is a belief in [0, 1]:
   large target is only weakly observable from boxes; this code does not invent slot geometry.
 * ``gap``         = for comparable widths, the visible separation between the subject's and the
   object's facing edges relative to the subject's height, clip(sep / (0.1 h_s), 0, 1) (boxes are
-  visible-pixel boxes: a seated lid's box ends where the base's box begins); 0 otherwise.
+  visible-pixel boxes: a seated lid's box ends where the base's box begins), and at least the share
+  of the narrower box's width that the two boxes do not share, 1 - ix / min(w_s, w_o): a lid beside
+  the base, whose box overlaps the base's only in height, is separated from it however its
+  edges line up vertically (it read as "no gap", i.e. seated, when a cover lay on the table next to
+  the housing); 0 otherwise.
 
 With a depth image, ``value`` carries the metric depth difference (m) between the subject's and the
 object's median depth, for consumers that want it.
@@ -64,6 +68,7 @@ def relation_scores(s: Box, o: Box) -> dict[RelationPredicate, float]:
         above = cs[1] <= co[1]
         sep = max(0.0, o[1] - s[3]) if above else max(0.0, s[1] - o[3])
         gap = min(1.0, sep / max(0.1 * (s[3] - s[1]), 1e-6))
+        gap = max(gap, 1.0 - ix / min(w_s, w_o))  # side by side: separated, not on it
     else:
         aligned = math.exp(-abs(cs[1] - co[1]) / (0.25 * h_o))
         gap = 0.0

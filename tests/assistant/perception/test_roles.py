@@ -76,6 +76,26 @@ def test_slot_near_target_ignores_a_look_alike_lying_elsewhere() -> None:
     assert near.roles["insertion"].support > 0.8
 
 
+def test_slot_near_target_prefers_the_part_touching_it_over_a_confident_one_just_beside() -> None:
+    # boxes of a seated cover read faintly and its twin lying on the table just left of the housing
+    # (seen on the simulated cell): by centre distance both are near, only one touches the housing
+    housing = Detection(label="housing_t5", class_id=0, box=(157, 148, 316, 244), confidence=0.7)
+    probs = dict.fromkeys((p.id for p in KB.parts), 0.0)
+    seated = Detection(
+        label="cover_t5", class_id=6, box=(181, 113, 320, 219), confidence=0.5,
+        class_probs={**probs, "cover_t5": 0.6, "cover_t6": 0.4},
+    )  # fmt: skip
+    beside = Detection(
+        label="cover_t6", class_id=7, box=(2, 123, 138, 222), confidence=0.97,
+        class_probs={**probs, "cover_t5": 0.0005, "cover_t6": 0.9995},
+    )  # fmt: skip
+    ev = claim_role_evidence(KB, "cover_seated", [housing, seated, beside], slot_near_target=True)
+    assert ev.roles["identity_disambiguation"].support == pytest.approx(0.6)  # the seated one is read
+    assert ev.roles["contact"].support == 1.0
+    alone = claim_role_evidence(KB, "cover_seated", [housing, beside], slot_near_target=True)
+    assert alone.roles["gap_visibility"].support == 0.0  # beside the housing: a gap, not a seat
+
+
 def test_slot_near_target_far_part_says_nothing_about_identity() -> None:
     far_twin = _gear("large_gear_t7", (600, 400, 650, 440), 0.1, conf=0.95)
     ev = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, far_twin], slot_near_target=True)

@@ -25,6 +25,17 @@ def test_lid_alignment_and_gap() -> None:
     assert seated["contacting"] > raised["contacting"]
 
 
+def test_a_lid_beside_its_base_shows_a_gap_not_a_seat() -> None:
+    # boxes of a cover lying on the table just right of the housing (its top above the housing's
+    # top, its bottom inside the housing's height): no vertical separation, but no overlap either
+    base = (165.0, 124.0, 316.0, 239.0)
+    beside = relation_scores((323, 101, 445, 164), base)
+    half_on = relation_scores((240, 80, 380, 124), base)
+    seated = relation_scores((165, 84, 316, 124), base)
+    assert beside["gap"] == 1.0
+    assert seated["gap"] == 0.0 < half_on["gap"] < beside["gap"]
+
+
 def test_scene_relations_use_best_detection_per_label_and_pairs() -> None:
     dets = [
         Detection(label="g", class_id=0, box=(130, 115, 160, 130), confidence=0.9),
