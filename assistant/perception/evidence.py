@@ -13,13 +13,19 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.perception._errors import PerceptionError
-from assistant.perception.detector import Detector, DetectorConfig
+from assistant.perception.detector import DEFAULT_WEIGHTS, Detector, DetectorConfig
 from assistant.perception.geometry import GeometryProvider
+from assistant.perception.identity_reliability import (
+    IdentityReliability,
+    load_identity_reliability,
+    shipped_identity_reliability,
+)
 from assistant.perception.roles import ABSENCE_MIN_TARGET, Absence, claim_role_evidence, slot_occupied
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
@@ -48,6 +54,21 @@ class PerceptionConfig(BaseModel):
     absence_weight: float = Field(default=1.0, ge=0.0, le=1.0)
     absence_memory_s: float | None = Field(default=3.0, ge=0.0)
     absence_min_target: float = Field(default=ABSENCE_MIN_TARGET, ge=0.0, le=1.0)  # a target seen this surely
+    # identity_reliability.py: shrink the identity shares of look-alikes the detector cannot tell
+    # apart in a slot. None: the file measured for the shipped student, when the shipped student
+    # runs (other weights are not described by it); a path: that file; False: off.
+    identity_reliability: Path | Literal[False] | None = None
+
+
+def _reliability(config: PerceptionConfig, detector: object) -> IdentityReliability | None:
+    """The identity reliability the pipeline applies (``PerceptionConfig.identity_reliability``)."""
+    if config.identity_reliability is False:
+        return None
+    if config.identity_reliability is not None:
+        return load_identity_reliability(config.identity_reliability)
+    weights = getattr(detector, "weights", None)
+    shipped = weights is not None and Path(weights).resolve() == DEFAULT_WEIGHTS.resolve()
+    return shipped_identity_reliability() if shipped else None
 
 
 def layout_embedding(
@@ -94,6 +115,7 @@ class PerceptionPipeline:
         self.tracker = Tracker(self.detector.names, self.config.tracker) if self.config.track else None
         self.identity = IdentityAccumulator(self.detector.names, self.config.tracker.identity_keep)
         self.geometry = geometry
+        self.reliability = _reliability(self.config, self.detector)
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
         self._pairs: list[tuple[str, str]] = []
@@ -171,8 +193,9 @@ class PerceptionPipeline:
         for cid in wanted:
             occupied = slot_occupied(self.kb, cid, [*dets, *hidden])  # seen, or hidden a moment ago
             ev = claim_role_evidence(
-                self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns)
-            )
+                self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns),
+                reliability=self.reliability,
+            )  # fmt: skip
             claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
         h, w = rgb.shape[:2]
         occlusion = len(hidden) / len(tracks) if tracks else 0.0

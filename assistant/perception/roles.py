@@ -8,7 +8,8 @@ family likewise. Then, with conf the detector confidence:
 * ``identity``: score = conf (halved when the box was not seen by the detector), support = the
   part's share of the class probability within its confusable family.
 * ``identity_margin``: score = conf x |p(part) - max p(twin)| (within-family, decidability),
-  support = 0.5 + 0.5 (p(part) - max p(twin)).
+  support = 0.5 + 0.5 (p(part) - max p(twin)). With an ``IdentityReliability`` both shares are
+  first shrunk toward 1/n by the family's measured reliability (``identity_reliability``).
 * ``presence``: score = support = conf of the slot (a part not seen is unobserved, score 0).
 * ``inside`` / ``aligned_with`` / ``contacting``: score = min(conf_slot, conf_target), support = the
   scene-graph relation belief; ``gap``: same score, support = 1 - gap belief (a visible gap band
@@ -43,6 +44,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from assistant.perception.identity_reliability import IdentityReliability
 from assistant.perception.scene_graph import relation_scores
 from kb import TaskKB
 from protocols import ClaimEvidence, Detection, RoleEvidence, TrackState
@@ -174,8 +176,10 @@ def claim_role_evidence(
     *,
     slot_near_target: bool = False,
     absence: Absence | None = None,
+    reliability: IdentityReliability | None = None,
 ) -> ClaimEvidence:
-    """Role evidence for every role of one claim."""
+    """Role evidence for every role of one claim; ``reliability`` shrinks the identity shares of a
+    look-alike family the detector cannot tell apart (``identity_reliability``)."""
     claim = kb.claim(claim_id)
     part = claim.entities.get("part")
     target = claim.entities.get("target")
@@ -208,6 +212,8 @@ def claim_role_evidence(
             continue
         conf = slot.confidence * (1.0 if slot.identity_safe else 0.5)
         own, twin = _family_probs(slot, family)
+        if reliability is not None:
+            own, twin = reliability.shrink(part, own, twin, len(family))
         if far and cue in ("identity", "identity_margin"):
             roles[role] = _UNOBSERVED  # not in the slot: says nothing about who is in it
         elif cue == "identity":

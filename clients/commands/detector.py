@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from clients.commands._output import EXIT_USAGE, command_group, fail
+from clients.commands._task import task_file
 
 if TYPE_CHECKING:
     from clients.sim.dataset import DatasetConfig
@@ -414,3 +415,46 @@ def predict_cmd(
             typer.echo(d.model_dump_json())
     except PerceptionError as exc:
         fail(str(exc))
+
+
+@app.command("reliability")
+def reliability_cmd(
+    runs: list[Path] = typer.Argument(..., help="Scored `evaluate live` folders (traces + simulator truth)."),
+    out: Path = typer.Option(..., "-o", "--out", help="Reliability JSON to write."),
+    task: str = _TASK,
+    detector: str = typer.Option(
+        "student.pt", "--detector", help="Which weights the sessions ran (recorded)."
+    ),
+    source: str | None = typer.Option(
+        None, "--source", help="What the sessions were (default: the folders)."
+    ),
+) -> None:
+    """Measure how far the detector's identity between look-alikes holds in their slots
+    (assistant.perception.identity_reliability); the service reads the shipped file beside the student."""
+    from clients.evaluation.identity_reliability import (
+        IdentityReliabilityMeasureError,
+        measure_identity_reliability,
+    )
+    from kb import load_kb
+    from protocols.traces import TraceError
+
+    kb = load_kb(task_file(task))
+    try:
+        result = measure_identity_reliability(runs, kb, detector=detector)
+    except (IdentityReliabilityMeasureError, TraceError, OSError, KeyError) as exc:
+        fail(str(exc))
+    if source:
+        result = result.model_copy(update={"source": source})
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(result.model_dump_json(indent=1) + "\n")
+    lines = [
+        "| family | detections | accuracy per part | balanced accuracy | reliability r |",
+        "|---|---|---|---|---|",
+    ]
+    for fam in result.families:
+        acc = ", ".join(f"{p} {a:.3f}" for p, a in fam.accuracy.items())
+        lines.append(
+            f"| {' / '.join(fam.parts)} | {fam.detections} | {acc} | {fam.balanced_accuracy:.3f} | {fam.reliability:.3f} |"
+        )
+    typer.echo("\n".join(lines))
+    typer.echo(f"wrote {out}")

@@ -175,6 +175,7 @@ def _evidence_source(
         PerceptionConfig,
         PerceptionPipeline,
     )
+    from assistant.perception.identity_reliability import shipped_identity_reliability
     from assistant.perception.roles import claim_role_evidence
     from assistant.perception.tracking import IdentityAccumulator, TrackerConfig
     from assistant.vision import decode_jpeg
@@ -185,6 +186,8 @@ def _evidence_source(
     if options.evidence == "detections":
         names = {d.class_id: d.label for ev in rec.evidence.values() for d in ev.detections}
         identity = IdentityAccumulator(names, tracker.identity_keep)
+        # the recorded detections are the service's detector's; the shipped one's reliability applies
+        reliability = shipped_identity_reliability() if options.weights is None else None
         for t_ns, jpeg in rec.frames:
             ev = rec.evidence.get(t_ns)
             if ev is None:
@@ -195,7 +198,10 @@ def _evidence_source(
                 if options.slot_near_target is None
                 else options.slot_near_target
             )
-            claims = {c.id: claim_role_evidence(kb, c.id, dets, slot_near_target=near) for c in kb.claims}
+            claims = {
+                c.id: claim_role_evidence(kb, c.id, dets, slot_near_target=near, reliability=reliability)
+                for c in kb.claims
+            }
             yield t_ns, jpeg, ev.model_copy(update={"claims": claims, "detections": dets})
         return
     precision = options.precision
