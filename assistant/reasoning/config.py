@@ -72,12 +72,16 @@ class VerifierConfig(_Config):
     @classmethod
     def live(cls, **overrides: float | bool) -> Self:
         """Live assistant operating point, tuned on simulated sessions (seeds 100-104, ``evaluate
-        live``): tau+ 0.35, tau- 0.45, tau_m 0.05, EMA 0.8. Against the reference live point it removed
+        live``): tau+ 0.35, tau- 0.45, tau_m 0.05. Against the reference live point it removed
         every false support on the tuning seeds and cut proposal changes, at equal observable
-        agreement (figures in the evaluation report). A look-alike read in the claim's slot withholds
+        agreement (figures in the evaluation report). EMA 0.5 (it was 0.8, which hid flicker that
+        came from perception: a cover beside the housing read as seated, a look-alike on the table
+        standing for the slot, a twin the detector cannot tell apart read as the right part; with
+        those fixed where they arise, seeds 110-119 / 400-409: observable agreement 0.660 -> 0.685 /
+        0.664 -> 0.678, latency p50 on 400-409 3.4 -> 2.5 s, no false support). A look-alike read in the claim's slot withholds
         support through the margin but does not contradict (``counterfactual_clauses_refute=False``):
         the detector's twin identity is too unreliable to send the operator back a step on it."""
-        base = {"tau_support": 0.35, "tau_contradiction": 0.45, "tau_margin": 0.05, "score_ema": 0.8,
+        base = {"tau_support": 0.35, "tau_contradiction": 0.45, "tau_margin": 0.05, "score_ema": 0.5,
                 "counterfactual_clauses_refute": False}  # fmt: skip
         return cls(**base | overrides)
 
@@ -173,7 +177,7 @@ class ReasoningConfig(_Config):
     def live(cls) -> Self:
         """The live assistant: tuned verifier point, contradictions released when the claim is hidden
         again, one warning per contradiction episode, hysteresis of 3 frames on contradiction and on
-        falling back to insufficient, 8 frames on support, and a proposed step shown only after it
+        falling back to insufficient, 3 frames on support (8 until the perception fixes above), and a proposed step shown only after it
         led for 3 frames and 1.5 s; every step claim verified on every frame, so work that is visible
         settles whatever step is proposed, and the memory state shown except verified work whose
         every cue is hidden (shown insufficient, still done in memory); a frame that observes none
@@ -187,7 +191,7 @@ class ReasoningConfig(_Config):
             decide_unobserved=False,
             shown="memory_in_view",
             hysteresis=HysteresisConfig(
-                support_frames=8,
+                support_frames=3,
                 contradiction_frames=3,
                 insufficient_frames=3,
                 step_frames=3,

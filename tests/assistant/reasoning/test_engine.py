@@ -328,10 +328,11 @@ def test_a_later_warning_supersedes_an_open_question_for_a_bare_correction() -> 
 
 def test_live_preset_verifies_every_claim_and_shows_memory() -> None:
     kb = gearbox()
-    engine = ReasoningEngine(kb, ReasoningConfig.live())
+    live = ReasoningConfig.live()
+    engine = ReasoningEngine(kb, live)
     both = holding(kb, "housing_placed") | holding(kb, "small_gear_inserted")
-    t = _frames(engine, 0.0, 7, both)
-    assert engine.memory.state("housing_placed") == INS  # support must hold for 8 frames
+    t = _frames(engine, 0.0, live.hysteresis.support_frames - 1, both)
+    assert engine.memory.state("housing_placed") == INS  # support must hold for support_frames frames
     t = _frames(engine, t, 5, both)
     assert engine.memory.step_complete("S2")  # two steps settle together, whatever was proposed
     t = _frames(engine, t, 15, holding(kb, "housing_placed"))  # the gear is hidden
@@ -462,7 +463,16 @@ def test_a_frame_that_sees_nothing_of_a_claim_does_not_settle_it(decide_unobserv
     """A part carried past its slot and out of view: the support that the smoothed scores still
     carry settles the claim only when unobserved frames may decide (the live preset says no)."""
     kb = gearbox()
-    config = ReasoningConfig.live().model_copy(update={"decide_unobserved": decide_unobserved})
+    live = ReasoningConfig.live()
+    config = live.model_copy(
+        update={
+            "decide_unobserved": decide_unobserved,
+            # a long support count and a slow filter, so that the smoothed scores still carry support
+            # after the claim left the view
+            "hysteresis": live.hysteresis.model_copy(update={"support_frames": 8}),
+            "verifier": live.verifier.model_copy(update={"score_ema": 0.8}),
+        }
+    )
     engine = ReasoningEngine(kb, config)
     t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
     passing = holding(kb, "housing_placed") | holding(kb, "small_gear_inserted")

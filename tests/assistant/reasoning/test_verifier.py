@@ -53,7 +53,7 @@ def test_tuned_live_point_is_stricter_than_the_reference_live_point() -> None:
         0.35,
         0.45,
         0.05,
-        0.8,
+        0.5,
     )
     assert tuned.tau_contradiction > reference.tau_contradiction
     assert tuned.tau_margin > reference.tau_margin
