@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.perception._errors import PerceptionError
 from assistant.perception.detector import DEFAULT_WEIGHTS, Detector, DetectorConfig
-from assistant.perception.geometry import GeometryProvider
+from assistant.perception.geometry import GeometryProvider, project_point
 from assistant.perception.identity_reliability import (
     IdentityReliability,
     load_identity_reliability,
@@ -58,6 +58,9 @@ class PerceptionConfig(BaseModel):
     # apart in a slot. None: the file measured for the shipped student, when the shipped student
     # runs (other weights are not described by it); a path: that file; False: off.
     identity_reliability: Path | Literal[False] | None = None
+    # roles.py, claims without a target: the workpiece origin (world), projected with the frame's
+    # camera pose, is where their part belongs; None: such claims read presence only
+    workpiece_origin: tuple[float, float, float] | None = (0.0, 0.0, 0.0)
 
 
 def _reliability(config: PerceptionConfig, detector: object) -> IdentityReliability | None:
@@ -188,13 +191,15 @@ class PerceptionPipeline:
         if unknown:
             raise PerceptionError("unknown_claim", f"claims not in task {self.kb.task!r}: {unknown}")
         near = self.config.slot_near_target
+        origin = self.config.workpiece_origin
+        anchor = project_point(geometry, origin) if origin is not None else None
         hidden = [t for t in tracks if t.lost > 0]
         claim_ev = {}
         for cid in wanted:
             occupied = slot_occupied(self.kb, cid, [*dets, *hidden])  # seen, or hidden a moment ago
             ev = claim_role_evidence(
                 self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns),
-                reliability=self.reliability,
+                reliability=self.reliability, anchor=anchor,
             )  # fmt: skip
             claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
         h, w = rgb.shape[:2]

@@ -57,6 +57,19 @@ def object_angles(pose: Pose, frame: ObjectFrame) -> tuple[float, float, float]:
     return angles_around(pose.position, frame.origin, azimuth_offset_deg=frame.azimuth_offset_deg)
 
 
+def project_point(geometry: CameraGeometry, point: tuple[float, float, float]) -> tuple[float, float] | None:
+    """Pixel (u, v) of a world point seen by a posed camera (OpenCV axes: z forward, y down); None
+    without pose or intrinsics, or when the point is behind the camera."""
+    if geometry.pose is None or geometry.intrinsics is None:
+        return None
+    rot = quat_to_matrix(geometry.pose.orientation)
+    c = (np.asarray(point, dtype=float) - np.asarray(geometry.pose.position, dtype=float)) @ rot
+    if c[2] <= 1e-6:
+        return None
+    k = geometry.intrinsics
+    return float(k.fx * c[0] / c[2] + k.cx), float(k.fy * c[1] / c[2] + k.cy)
+
+
 class KnownPoseProvider:
     """The pose comes from outside (robot or simulator); call :meth:`set_pose` before each frame."""
 

@@ -13,16 +13,24 @@ family likewise. Then, with conf the detector confidence:
 * ``presence``: score = support = conf of the slot (a part not seen is unobserved, score 0).
 * ``inside`` / ``aligned_with`` / ``contacting``: score = min(conf_slot, conf_target), support = the
   scene-graph relation belief; ``gap``: same score, support = 1 - gap belief (a visible gap band
-  speaks against seating). Claims without a target read these roles off presence.
+  speaks against seating). Claims without a target are about the part that defines the workpiece
+  frame (the base on its fixture): given the pixel of the workpiece origin (``anchor``: the camera's
+  pose projects it), their relation roles read whether the part's box holds it, support = 1 inside
+  the box grown by ``ANCHOR_MARGIN`` of its size, else exp(-d / (0.1 diag)) for the distance d to
+  that box - a housing seen on the table is not on the fixture - and, with ``slot_near_target``,
+  the family detection standing for the part is the one with the highest
+  ``conf * (0.25 + 0.75 holds)``, as near a target (a look-alike elsewhere is not the one on the
+  fixture). Without a pose they read presence (support = conf).
 
 A role whose cue is unobserved gets score 0 and support 0.5 (no evidence either way).
 
 Slot choice near the target (``slot_near_target=True``; a look-alike lying on the table must not
 stand for the part in the slot): the slot is the family detection with the highest
-``conf * (0.25 + 0.75 near x contacting)``, near and contacting being the scene-graph beliefs that
-it is close to the target and that its box touches the target's. Contact counts because centre
+``conf * (0.25 + 0.75 near x inside)``, near being the scene-graph belief that it is close to the
+target and inside the share of its box within the target's. The overlap counts because centre
 distance alone is loose: a cover lying just beside the housing is about as "near" as the one
-seated on it, and a confident reading of the one on the table stood for the seated one.
+seated on it, and a confident reading of the one on the table stood for the seated one (box contact
+was not enough either: a corner of the table cover's box touched the housing's).
 When even that detection is far from the target (near < ``FAR_NEAR``) it is not in the slot: its
 identity says nothing about the slot (identity roles unobserved), and its relation cues count only
 as much as it is the claim's own part (score x the part's share of the family probability).
@@ -44,6 +52,8 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+import numpy as np
+
 from assistant.perception.identity_reliability import IdentityReliability
 from assistant.perception.scene_graph import relation_scores
 from kb import TaskKB
@@ -59,6 +69,7 @@ __all__ = [
 ]
 
 _UNOBSERVED = RoleEvidence(score=0.0, support=0.5)
+ANCHOR_MARGIN = 0.1  # the part's box grown by this share of its size still holds the workpiece origin
 FAR_NEAR = 0.35  # near-belief below which a detection is not in the target's slot
 # default target confidence from which an empty slot counts as seen empty (tuning seeds 110-119:
 # observable agreement 0.678 at 0.6, 0.695 at 0.45, 0.700 at 0.3, false support and contradiction
@@ -98,11 +109,21 @@ def _slot(dets: list[Detection], family: list[str], target: Detection | None) ->
     if target is None:
         return max(cands, key=lambda d: d.confidence)
 
-    def in_slot(d: Detection) -> float:  # close to the target and touching it (module docstring)
+    def in_slot(d: Detection) -> float:  # close to the target and overlapping it (module docstring)
         rel = relation_scores(d.box, target.box)
-        return rel["near"] * rel["contacting"]
+        return rel["near"] * rel["inside"]
 
     return max(cands, key=lambda d: d.confidence * (0.25 + 0.75 * in_slot(d)))
+
+
+def _holds(box: tuple[float, float, float, float], point: tuple[float, float]) -> float:
+    """Belief that ``box`` holds ``point`` (module docstring: claims without a target)."""
+    w, h = box[2] - box[0], box[3] - box[1]
+    mx, my = ANCHOR_MARGIN * w, ANCHOR_MARGIN * h
+    dx = max(box[0] - mx - point[0], 0.0, point[0] - box[2] - mx)
+    dy = max(box[1] - my - point[1], 0.0, point[1] - box[3] - my)
+    d = (dx * dx + dy * dy) ** 0.5
+    return 1.0 if d == 0.0 else float(np.exp(-d / max(0.1 * (w * w + h * h) ** 0.5, 1e-6)))
 
 
 def _clip(x: float) -> float:
@@ -177,6 +198,7 @@ def claim_role_evidence(
     slot_near_target: bool = False,
     absence: Absence | None = None,
     reliability: IdentityReliability | None = None,
+    anchor: tuple[float, float] | None = None,
 ) -> ClaimEvidence:
     """Role evidence for every role of one claim; ``reliability`` shrinks the identity shares of a
     look-alike family the detector cannot tell apart (``identity_reliability``)."""
@@ -188,7 +210,11 @@ def claim_role_evidence(
         return ClaimEvidence(roles={r: _UNOBSERVED for r in claim.roles()})
     family = part_family(kb, part)
     tgt = _best(detections, part_family(kb, target)) if target else None
-    slot = _slot(detections, family, tgt) if slot_near_target else _best(detections, family)
+    if slot_near_target and target is None and anchor is not None:  # the one at the workpiece origin
+        cands = [d for d in detections if d.label in set(family)]
+        slot = max(cands, key=lambda d: d.confidence * (0.25 + 0.75 * _holds(d.box, anchor)), default=None)
+    else:
+        slot = _slot(detections, family, tgt) if slot_near_target else _best(detections, family)
     rel = relation_scores(slot.box, tgt.box) if slot is not None and tgt is not None else None
     far = slot_near_target and rel is not None and rel["near"] < FAR_NEAR
     if (
@@ -222,6 +248,8 @@ def claim_role_evidence(
             roles[role] = RoleEvidence(
                 score=_clip(conf * abs(own - twin)), support=_clip(0.5 + 0.5 * (own - twin))
             )
+        elif target is None and cue != "presence" and anchor is not None:
+            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(_holds(slot.box, anchor)))
         elif cue == "presence" or target is None:
             roles[role] = RoleEvidence(score=_clip(conf), support=_clip(slot.confidence))
         elif tgt is None or rel is None:

@@ -129,3 +129,26 @@ def test_each_claim_says_whether_its_slot_holds_a_part(pipe: PerceptionPipeline)
     assert occupied([housing, far]) is False
     assert occupied([housing]) is False
     assert occupied([gear]) is None
+
+
+def test_a_posed_camera_tells_a_housing_on_the_table_from_one_on_the_fixture(
+    pipe: PerceptionPipeline,
+) -> None:
+    claim = "housing_placed"
+    supports = {}
+    for state in ("placed", "on_table"):
+        pipe.reset()
+        res = render({"housing_t5": state}, 0.0, 50.0, 0.55)
+        geo = KnownPoseProvider()
+        geo.set_pose(res.pose, res.intrinsics)
+        ev = pipe.process(res.rgb, t_ns=0, geometry=geo.estimate(res.rgb, 0), claims=[claim])
+        blind = PerceptionPipeline(
+            KB, pipe.config.model_copy(update={"workpiece_origin": None}), detector=pipe.detector
+        )
+        no_anchor = blind.process(res.rgb, t_ns=0, geometry=geo.estimate(res.rgb, 0), claims=[claim])
+        supports[state] = (ev.role(claim, "containment"), no_anchor.role(claim, "containment"))
+    (placed, placed_blind), (table, table_blind) = supports["placed"], supports["on_table"]
+    assert placed_blind.support > 0.2
+    assert placed.score > 0.2 and table.score > 0.2  # the housing is seen in both
+    assert placed.support > 0.9 > 0.2 > table.support  # only the posed camera tells them apart
+    assert table_blind.support > 0.2  # presence alone reads "on the fixture" wherever it lies

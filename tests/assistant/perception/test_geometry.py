@@ -90,3 +90,22 @@ def test_depth_provider_distance_and_shape_check() -> None:
     assert g.source == "depth" and g.distance_m == pytest.approx(0.5)
     with pytest.raises(PerceptionError):
         DepthProvider().estimate(np.zeros((24, 32, 3), np.uint8), 0, np.ones((10, 10), np.float32))
+
+
+def test_project_point_uses_the_camera_pose_and_intrinsics() -> None:
+    import numpy as np
+
+    from assistant.perception.geometry import project_point
+    from protocols import CameraGeometry, CameraIntrinsics, Pose
+    from protocols.geometry import matrix_to_quat
+
+    # a camera 0.5 m in front of the origin (-y), looking along +y, image y down = world -z
+    rot = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # columns: camera x, y, z in world
+    pose = Pose(position=(0.0, -0.5, 0.0), orientation=matrix_to_quat(rot))
+    k = CameraIntrinsics(fx=400.0, fy=400.0, cx=240.0, cy=180.0, width=480, height=360)
+    geo = CameraGeometry(source="known", pose=pose, intrinsics=k)
+    assert project_point(geo, (0.0, 0.0, 0.0)) == (240.0, 180.0)
+    u, v = project_point(geo, (0.05, 0.0, 0.05))  # right of and above the origin
+    assert abs(u - 280.0) < 1e-9 and abs(v - 140.0) < 1e-9
+    assert project_point(geo, (0.0, -1.0, 0.0)) is None  # behind the camera
+    assert project_point(CameraGeometry(), (0.0, 0.0, 0.0)) is None  # no pose

@@ -152,3 +152,21 @@ def test_a_part_far_from_its_target_with_absence_reads_as_not_in_the_slot() -> N
     )
     assert ev.roles["insertion"].support == 0.0 and ev.roles["insertion"].score > 0.5
     assert ev.roles["identity_disambiguation"].score == 0.0
+
+
+def test_a_claim_without_a_target_reads_the_workpiece_origin_when_the_camera_is_posed() -> None:
+    # the housing's box holds the projected workpiece origin only when it is on the fixture
+    on_fixture = Detection(label="housing_t5", class_id=0, box=(160, 135, 320, 260), confidence=0.7)
+    on_table = Detection(label="housing_t5", class_id=0, box=(185, 55, 300, 140), confidence=0.7)
+    origin = (240.0, 194.0)
+    placed = claim_role_evidence(KB, "housing_placed", [on_fixture], slot_near_target=True, anchor=origin)
+    away = claim_role_evidence(KB, "housing_placed", [on_table], slot_near_target=True, anchor=origin)
+    blind = claim_role_evidence(KB, "housing_placed", [on_table], slot_near_target=True)
+    assert placed.roles["containment"].support == 1.0 == placed.roles["contact"].support
+    assert away.roles["containment"].support < 0.1 and away.roles["contact"].support < 0.1
+    assert blind.roles["containment"].support == pytest.approx(0.7)  # no pose: presence, as before
+    # a confident look-alike elsewhere does not stand for the housing on the fixture
+    twin = Detection(label="housing_t6", class_id=1, box=(145, 33, 277, 140), confidence=0.6)
+    faint = on_fixture.model_copy(update={"confidence": 0.25})
+    both = claim_role_evidence(KB, "housing_placed", [twin, faint], slot_near_target=True, anchor=origin)
+    assert both.roles["containment"].support == 1.0
