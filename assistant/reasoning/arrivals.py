@@ -8,7 +8,11 @@ least ``empty_frames`` frames in a row (one missed detection is not an empty slo
 arrival within ``window_s`` before the operator began speaking names the claim.
 
 Choices: a slot occupied from the first frame it is seen is not an arrival (the part was there
-before the session looked); a slot not seen (no target: ``None``) neither empties nor fills it.
+before the session looked); a slot not seen (no target: ``None``) neither empties nor fills it;
+parts of two different slots arriving on the same frame are no arrival at all (``slots`` says
+which claims share a slot: a part and its look-alikes in one target): an operator puts one part in
+place at a time, so that is the camera coming back to slots it had lost, and a bare "no, that is
+wrong" about the large gear just put in was taken for the small gear that came back into view.
 """
 
 from __future__ import annotations
@@ -23,24 +27,29 @@ __all__ = ["SlotArrivals"]
 class SlotArrivals:
     """Per claim: consecutive empty frames and the time of the latest arrival (session clock, s)."""
 
-    def __init__(self, empty_frames: int = 3) -> None:
+    def __init__(self, empty_frames: int = 3, slots: Mapping[str, str] | None = None) -> None:
         if empty_frames < 1:
             raise ValueError(f"empty_frames must be >= 1, got {empty_frames}")
         self.empty_frames = empty_frames
+        self.slots = dict(slots or {})  # claim -> its slot (claims without an entry: a slot each)
         self._empty: dict[str, int] = {}
         self._arrived: dict[str, float] = {}
 
     def update(self, claims: Mapping[str, ClaimEvidence], t: float) -> None:
+        now: list[str] = []
         for cid, ev in claims.items():
             occupied = ev.slot_occupied
             if occupied is None:
                 continue
             if occupied:
                 if self._empty.get(cid, 0) >= self.empty_frames:
-                    self._arrived[cid] = t
+                    now.append(cid)
                 self._empty[cid] = 0
             else:
                 self._empty[cid] = self._empty.get(cid, 0) + 1
+        if len({self.slots.get(cid, cid) for cid in now}) == 1:  # one slot filled: a part put in place
+            for cid in now:
+                self._arrived[cid] = t
 
     def latest(self, ref: float, window_s: float, among: set[str] | None = None) -> str | None:
         """The claim whose part arrived last, at most ``window_s`` before ``ref`` (and not after it)."""

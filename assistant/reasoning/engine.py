@@ -122,7 +122,9 @@ class ReasoningEngine:
         self._asked: set[str] = set()
         self._smoothed: set[str] = set()
         self._warned: set[str] = set()  # claims warned about since they were last supported
-        self.arrivals = SlotArrivals()  # which claim's part the operator has just put in place
+        self.arrivals = SlotArrivals(
+            slots=_slots(kb)
+        )  # which claim's part the operator has just put in place
         self.t0: float | None = t0  # session start; None = the first event's time
         self.t = t0 or 0.0
         self.proposal: Proposal = self.proposer.propose(None, self.memory, self.t)  # before any frame
@@ -566,6 +568,18 @@ class ReasoningEngine:
         if responses:
             self._said(responses[-1])
         return FrameUpdate(t, self.proposal, MappingProxyType({}), tuple(changes), tuple(responses))
+
+
+def _slots(kb: TaskKB) -> dict[str, str]:
+    """Claim -> its slot: the target and the part's look-alike family (twins' claims share it)."""
+    out = {}
+    for c in kb.claims:
+        part, target = c.entities.get("part"), c.entities.get("target")
+        if part is None:
+            continue
+        family = sorted({part, *kb.part(part).confusable_with})
+        out[c.id] = f"{target}:{','.join(family)}"
+    return out
 
 
 def _with_scores(raw: ClaimScores, g_plus: float, g_minus: float) -> ClaimScores:

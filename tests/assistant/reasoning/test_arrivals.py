@@ -41,3 +41,23 @@ def test_the_latest_arrival_among_the_allowed_claims() -> None:
     assert a.latest(2.0, 6.0) is None
     with pytest.raises(ValueError, match="empty_frames"):
         SlotArrivals(empty_frames=0)
+
+
+def test_two_slots_filling_on_one_frame_are_the_camera_coming_back_not_a_placement() -> None:
+    slots = {"small": "housing:small", "small_twin": "housing:small", "large": "housing:large"}
+    a = SlotArrivals(empty_frames=2, slots=slots)
+    frames = [(False, False), (False, False), (True, True)]  # both slots reappear together
+    for i, (small, large) in enumerate(frames):
+        a.update({"small": ClaimEvidence(slot_occupied=small), "small_twin": ClaimEvidence(slot_occupied=small),
+                  "large": ClaimEvidence(slot_occupied=large)}, 0.1 * i)  # fmt: skip
+    assert a.latest(1.0, 6.0) is None
+    b = SlotArrivals(empty_frames=2, slots=slots)  # one slot (a part and its look-alike's claim) fills
+    for i, occupied in enumerate([False, False, True]):
+        b.update({"small": ClaimEvidence(slot_occupied=occupied), "small_twin": ClaimEvidence(slot_occupied=occupied),
+                  "large": ClaimEvidence(slot_occupied=True)}, 0.1 * i)  # fmt: skip
+    assert b.latest(1.0, 6.0) in {"small", "small_twin"}
+    # without slot information every claim is its own slot: the twins' claims would cancel out
+    c = SlotArrivals(empty_frames=2)
+    for i, occupied in enumerate([False, False, True]):
+        c.update({"small": ClaimEvidence(slot_occupied=occupied)}, 0.1 * i)
+    assert c.latest(1.0, 6.0) == "small"
