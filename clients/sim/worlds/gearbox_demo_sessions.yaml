@@ -6,8 +6,10 @@ scenarios:
     description: >-
       The housing and both gears are in; the operator works from a low front view, from which the
       gears' identifying details and shaft shoulders are not visible enough to decide, then seats
-      the cover and keeps a hand on it. The gear claims stay insufficient, deficits go to the robot,
-      the robot looks from a lattice view and the verifier re-checks the claim there.
+      the cover and keeps a hand on it. The small gear, which the detector cannot tell from its
+      look-alike in the slot, is confirmed by the operator when asked; the large gear's claim stays
+      insufficient, its deficit goes to the robot, the robot looks from a lattice view and the
+      verifier re-checks the claim there.
     initial: {housing_t5: placed, small_gear_t2: inserted, large_gear_t3: inserted, cover_t5: on_table}
     camera: {yaw_deg: 0, elevation_deg: 45, distance_m: 0.5}
     motions:
@@ -21,5 +23,6 @@ scenarios:
       - {t_s: 3.6, duration_s: 18.0, claim: cover_seated}
     dialogue:
       - {t_s: 0.3, utterance: q_current_step}
-      - {t_s: 8.0, utterance: q_why_not}
+      - {t_s: 4.8, utterance: c_yes_inserted, claim: small_gear_inserted}
+      - {t_s: 10.0, utterance: q_why_not}
       - {t_s: 17.5, utterance: q_history}
