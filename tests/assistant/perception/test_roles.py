@@ -76,9 +76,9 @@ def test_slot_near_target_ignores_a_look_alike_lying_elsewhere() -> None:
     assert near.roles["insertion"].support > 0.8
 
 
-def test_slot_near_target_prefers_the_part_touching_it_over_a_confident_one_just_beside() -> None:
+def test_slot_near_target_prefers_the_part_overlapping_it_over_a_confident_one_just_beside() -> None:
     # boxes of a seated cover read faintly and its twin lying on the table just left of the housing
-    # (seen on the simulated cell): by centre distance both are near, only one touches the housing
+    # (seen on the simulated cell): by centre distance both are near, only one overlaps the housing
     housing = Detection(label="housing_t5", class_id=0, box=(157, 148, 316, 244), confidence=0.7)
     probs = dict.fromkeys((p.id for p in KB.parts), 0.0)
     seated = Detection(
