@@ -100,20 +100,34 @@ def _best(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
     return max(cands, key=lambda d: d.confidence) if cands else None
 
 
-def _slot(dets: list[Detection], family: list[str], target: Detection | None) -> Detection | None:
-    """The detection standing for the claim's slot (module docstring: slot choice near the target)."""
+def _slot(
+    dets: list[Detection],
+    family: list[str],
+    target: Detection | None,
+    anchor: tuple[float, float] | None = None,
+) -> Detection | None:
+    """The detection standing for the claim's slot: the family detection with the highest
+    ``conf * (0.25 + 0.75 in_place)``, in_place the belief that it is in the target's slot (near and
+    overlapping it) or, for a claim without a target, that it holds the workpiece origin ``anchor``
+    (module docstring); the most confident one when neither is known."""
     allowed = set(family)
     cands = [d for d in dets if d.label in allowed]
     if not cands:
         return None
-    if target is None:
+    if target is not None:
+
+        def in_place(d: Detection) -> float:
+            rel = relation_scores(d.box, target.box)
+            return rel["near"] * rel["inside"]
+
+    elif anchor is not None:
+
+        def in_place(d: Detection) -> float:
+            return _holds(d.box, anchor)
+
+    else:
         return max(cands, key=lambda d: d.confidence)
-
-    def in_slot(d: Detection) -> float:  # close to the target and overlapping it (module docstring)
-        rel = relation_scores(d.box, target.box)
-        return rel["near"] * rel["inside"]
-
-    return max(cands, key=lambda d: d.confidence * (0.25 + 0.75 * in_slot(d)))
+    return max(cands, key=lambda d: d.confidence * (0.25 + 0.75 * in_place(d)))
 
 
 def _holds(box: tuple[float, float, float, float], point: tuple[float, float]) -> float:
@@ -210,11 +224,8 @@ def claim_role_evidence(
         return ClaimEvidence(roles={r: _UNOBSERVED for r in claim.roles()})
     family = part_family(kb, part)
     tgt = _best(detections, part_family(kb, target)) if target else None
-    if slot_near_target and target is None and anchor is not None:  # the one at the workpiece origin
-        cands = [d for d in detections if d.label in set(family)]
-        slot = max(cands, key=lambda d: d.confidence * (0.25 + 0.75 * _holds(d.box, anchor)), default=None)
-    else:
-        slot = _slot(detections, family, tgt) if slot_near_target else _best(detections, family)
+    origin = anchor if target is None else None  # the workpiece origin places only claims without a target
+    slot = _slot(detections, family, tgt, origin) if slot_near_target else _best(detections, family)
     rel = relation_scores(slot.box, tgt.box) if slot is not None and tgt is not None else None
     far = slot_near_target and rel is not None and rel["near"] < FAR_NEAR
     if (

@@ -21,7 +21,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from assistant.perception.identity_reliability import FamilyReliability, IdentityReliability
+from assistant.perception.metrics import box_iou
 from clients.evaluation.trace_replay import load_recording
 from kb import TaskKB
 
@@ -47,14 +50,6 @@ class _Tally:
     def add(self, part: str, right: bool) -> None:
         self.seen[part] = self.seen.get(part, 0) + 1
         self.right[part] = self.right.get(part, 0) + int(right)
-
-
-def _iou(a: Sequence[float], b: Sequence[float]) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
 
 
 def _sessions(run: Path) -> list[tuple[Path, Path]]:
@@ -107,16 +102,13 @@ def measure_identity_reliability(
                     fam = families.get(det.label)
                     if fam is None:
                         continue
-                    best, best_iou = None, settings.min_iou
-                    for member in fam:
-                        box = boxes.get(member)
-                        if box is None or states.get(member, "absent") in _NOT_IN_SLOT:
-                            continue
-                        overlap = _iou(det.box, box)
-                        if overlap >= best_iou:
-                            best, best_iou = member, overlap
-                    if best is None:
+                    members = [m for m in fam if m in boxes and states.get(m, "absent") not in _NOT_IN_SLOT]
+                    if not members:
                         continue
+                    overlap = box_iou(np.array([det.box]), np.array([boxes[m] for m in members]))[0]
+                    if overlap.max() < settings.min_iou:
+                        continue
+                    best = members[int(np.argmax(overlap))]
                     shares = {m: det.class_probs.get(m, 1.0 if m == det.label else 0.0) for m in fam}
                     top = max(fam, key=lambda m: shares[m])
                     tally.setdefault(tuple(sorted(fam)), _Tally()).add(best, top == best)
