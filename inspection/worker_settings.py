@@ -49,6 +49,7 @@ class WorkerSettings(Settings):
     handled_file: Path | None = None  # journal of handled deficits: a restart does not repeat them
     sim_step: str | None = None
     sim_seed: int = 0
+    sim_state: Path | None = None  # --robot sim: an assembly state JSON to render instead of a drawn setup
     zenoh: ZenohConfig = Field(
         default_factory=lambda: ZenohConfig(
             mode="client", connect=[DEFAULT_ZENOH_ENDPOINT], late_joiner_samples=16

@@ -4,7 +4,8 @@
 until interrupted; its settings (``inspection.worker_settings.WorkerSettings``) layer defaults < file
 < ``INSPECT_*`` environment < flags. Without ``--policy`` it uses the shipped ``inspection/policies/<task>.json`` when it
 exists, else the KB-only prior. ``--robot sim`` renders the simulated cell (assembled up to
-``--sim-step``, drawn with ``--sim-seed``); ``--robot none`` is a fixed camera that cannot move
+``--sim-step``, drawn with ``--sim-seed``, or the assembly state of ``--sim-state FILE``, e.g. the
+operator's scene); ``--robot none`` is a fixed camera that cannot move
 (it defers every acquisition to a person).
 
 ``bench selection`` times one selection over the reference six-view lattice and over
@@ -35,7 +36,7 @@ _WORKER_FLAGS = {
     "site": "--site", "robot": "--robot", "policy": "--policy", "zenoh.connect": "--zenoh-connect",
     "zenoh.listen": "--zenoh-listen", "zenoh.mode": "--zenoh-mode", "robot_id": "--robot-id", "task": "--task",
     "prefix": "--prefix", "queue_size": "--queue-size", "metrics_port": "--metrics-port",
-    "sim_step": "--sim-step", "sim_seed": "--sim-seed", "lattice": "--lattice",
+    "sim_step": "--sim-step", "sim_seed": "--sim-seed", "sim_state": "--sim-state", "lattice": "--lattice",
 }  # fmt: skip
 
 
@@ -67,6 +68,9 @@ def worker(
         None, "--sim-step", help="Simulated cell: assembled up to this step."
     ),
     sim_seed: int | None = typer.Option(None, "--sim-seed"),
+    sim_state: Path | None = typer.Option(
+        None, "--sim-state", help="Simulated cell: render this assembly state (JSON) instead of a drawn one."
+    ),
     lattice: Path | None = typer.Option(
         None,
         "--lattice",
@@ -89,7 +93,7 @@ def worker(
         "site": site, "robot": robot, "policy": policy, "zenoh.connect": zenoh_connect or None,
         "zenoh.listen": zenoh_listen or None, "zenoh.mode": zenoh_mode, "robot_id": robot_id, "task": task,
         "prefix": prefix, "queue_size": queue_size, "metrics_port": metrics_port, "sim_step": sim_step,
-        "sim_seed": sim_seed, "lattice": lattice,
+        "sim_seed": sim_seed, "sim_state": sim_state, "lattice": lattice,
     }  # fmt: skip
     try:
         cfg = load_settings(WorkerSettings, file=config, flags=flags, flag_names=_WORKER_FLAGS)
@@ -114,7 +118,7 @@ def worker(
             _fail(f"{cfg.lattice}: cannot read ({exc.strerror or exc})", 2)
         except ProtocolError as exc:
             _fail(f"{cfg.lattice}: {exc.message}", 1)
-    adapter = _robot(cfg.robot, cfg.robot_id, cfg.sim_step, cfg.sim_seed, spec)
+    adapter = _robot(cfg.robot, cfg.robot_id, cfg.sim_step, cfg.sim_seed, spec, cfg.sim_state)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -143,18 +147,32 @@ def worker(
             close()
 
 
-def _robot(kind: str, robot_id: str, sim_step: str | None, seed: int, lattice):
+def _robot(kind: str, robot_id: str, sim_step: str | None, seed: int, lattice, sim_state: Path | None = None):
     from inspection.robots import NoMotionRobot
 
     if kind == "none":
         return NoMotionRobot(robot_id, lattice)
     import numpy as np
+    from pydantic import ValidationError
 
-    from clients.sim import load_world
+    from clients.sim import AssemblyState, load_world
     from clients.sim.lattice import LatticeConfig, draw_setup_state
     from clients.sim.robot import SimRobot
+    from clients.sim.state import SimStateError, check_state
 
     world = load_world()
+    if sim_state is not None:
+        try:
+            state = AssemblyState.model_validate_json(sim_state.read_bytes())
+            check_state(world, state)
+        except OSError as exc:
+            _fail(f"{sim_state}: cannot read ({exc.strerror or exc})", 2)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            _fail(f"{sim_state}: {'.'.join(str(x) for x in first['loc']) or 'top level'}: {first['msg']}", 1)
+        except SimStateError as exc:
+            _fail(f"{sim_state}: {str(exc).splitlines()[0]}", 1)
+        return SimRobot(world, state, robot_id=robot_id)
     order = world.kb.step_order()
     step = sim_step or order[-1]
     if step not in order:

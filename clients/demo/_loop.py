@@ -14,6 +14,7 @@ answer naming the robot. ``stage_trace_readback`` reads the session's MCAP trace
 from __future__ import annotations
 
 import asyncio
+import json
 from pathlib import Path
 
 import httpx
@@ -52,10 +53,22 @@ def stage_session(ctx: DemoContext) -> str:
     )
 
 
+def _robot_scene(ctx: DemoContext) -> Path:
+    """The operator's assembly at the end of the session (``truth.jsonl``), for the simulated cell to
+    render: the robot inspects the operator's workpiece, not a drawn setup. The demo session's
+    assembly is settled before its first deficit, so its final state is the state the robot sees."""
+    rows = (Path(ctx.values["session_folder"]) / "truth.jsonl").read_text().splitlines()
+    last = json.loads(next(r for r in reversed(rows) if r.strip()))
+    parts = {p: s for p, s in last.get("parts", {}).items() if s != "in_hand"}  # held parts: not on the cell
+    path = ctx.out / "robot_scene.json"
+    path.write_text(json.dumps({"parts": parts}, indent=1) + "\n")
+    return path
+
+
 def _worker_args(ctx: DemoContext, service: ServiceProcess) -> list[str]:
     args = [
         "--robot", "sim", "--site", service.site, "--robot-id", ROBOT_ID, "--task", str(ctx.task_file),
-        "--zenoh-mode", "peer", "--zenoh-connect", service.zenoh_endpoint, "--sim-seed", str(ctx.seed),
+        "--zenoh-mode", "peer", "--zenoh-connect", service.zenoh_endpoint, "--sim-state", str(_robot_scene(ctx)),
     ]  # fmt: skip
     if ctx.options.policy is not None:
         args += ["--policy", str(ctx.options.policy)]

@@ -4,12 +4,12 @@ world: gearbox
 scenarios:
   robot_check:
     description: >-
-      The housing and both gears are in; the operator works from a low front view, from which the
-      gears' identifying details and shaft shoulders are not visible enough to decide, then seats
-      the cover and keeps a hand on it. The small gear, which the detector cannot tell from its
-      look-alike in the slot, is confirmed by the operator when asked; the large gear's claim stays
-      insufficient, its deficit goes to the robot, the robot looks from a lattice view and the
-      verifier re-checks the claim there.
+      The housing and both gears are in, the cover still on the table; the operator works from a
+      low front view, from which the gears' identifying details and shaft shoulders are not visible
+      enough to decide. The small gear, which the detector cannot tell from its look-alike in the
+      slot, is confirmed by the operator when asked; the large gear's claim stays insufficient, its
+      deficit goes to the robot, the robot looks at the same workpiece from a lattice view (the
+      demo's cell renders this scene) and the verifier re-checks the claim there.
     initial: {housing_t5: placed, small_gear_t2: inserted, large_gear_t3: inserted, cover_t5: on_table}
     camera: {yaw_deg: 0, elevation_deg: 45, distance_m: 0.5}
     motions:
@@ -17,10 +17,6 @@ scenarios:
       - {kind: head_bob, duration_s: 4.0}
       - {kind: static, duration_s: 10.0}
       - {kind: head_bob, duration_s: 6.0}
-    moves:
-      - {t_s: 1.0, duration_s: 3.0, part: cover_t5, to: seated}
-    hands:
-      - {t_s: 3.6, duration_s: 18.0, claim: cover_seated}
     dialogue:
       - {t_s: 0.3, utterance: q_current_step}
       - {t_s: 4.8, utterance: c_yes_inserted, claim: small_gear_inserted}

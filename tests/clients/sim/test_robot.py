@@ -136,3 +136,38 @@ def test_sim_lattice_hard_flag(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     cfg = json.loads((tmp_path / "lattice.json").read_text())["config"]
     assert cfg["required_scale"] > 1.0 and cfg["min_occluders"] >= 1
+
+
+def test_the_simulated_cell_renders_a_given_assembly_state(tmp_path: Path) -> None:
+    from clients.commands.inspection import _robot
+
+    scene = tmp_path / "scene.json"
+    parts = {
+        "housing_t5": "placed",
+        "small_gear_t2": "inserted",
+        "large_gear_t3": "inserted",
+        "cover_t5": "seated",
+    }
+    scene.write_text(json.dumps({"parts": parts}))
+    robot = _robot("sim", "arm1", None, 0, LatticeSpec.grid(), scene)
+    assert robot._state.parts == parts  # the operator's scene, not a drawn setup
+    seated = robot.observe()
+    scene.write_text(json.dumps({"parts": {**parts, "cover_t5": "on_table"}}))
+    on_table = _robot("sim", "arm1", None, 0, LatticeSpec.grid(), scene).observe()
+    assert np.abs(_decode(seated.jpeg).astype(int) - _decode(on_table.jpeg).astype(int)).mean() > 1.0
+
+
+def test_a_bad_assembly_state_file_is_one_line(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.json"
+    for text, expect in [
+        ("{not json", "bad.json"),
+        (json.dumps({"parts": {"housing_t5": "flying"}}), "bad.json: "),
+    ]:
+        bad.write_text(text)
+        res = runner.invoke(app, ["worker", "--site", "cell1", "--robot", "sim", "--sim-state", str(bad)])
+        assert res.exit_code == 1 and expect in res.output and "Traceback" not in res.output
+        assert len(res.output.strip().splitlines()) == 1
+    res = runner.invoke(
+        app, ["worker", "--site", "cell1", "--robot", "sim", "--sim-state", str(tmp_path / "no.json")]
+    )
+    assert res.exit_code == 2 and "cannot read" in res.output
