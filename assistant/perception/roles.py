@@ -242,6 +242,9 @@ def claim_role_evidence(
             relation = cue is not None and cue not in ("identity", "identity_margin", "presence")
             roles[role] = empty if relation else _UNOBSERVED
         return ClaimEvidence(roles=roles)
+    at_origin = (
+        _holds(slot.box, anchor) if slot is not None and target is None and anchor is not None else None
+    )
     for role in claim.roles():
         cue = kb.role_cues.get(role)
         if slot is None or cue is None:
@@ -259,8 +262,8 @@ def claim_role_evidence(
             roles[role] = RoleEvidence(
                 score=_clip(conf * abs(own - twin)), support=_clip(0.5 + 0.5 * (own - twin))
             )
-        elif target is None and cue != "presence" and anchor is not None:
-            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(_holds(slot.box, anchor)))
+        elif target is None and cue != "presence" and at_origin is not None:
+            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(at_origin))
         elif cue == "presence" or target is None:
             roles[role] = RoleEvidence(score=_clip(conf), support=_clip(slot.confidence))
         elif tgt is None or rel is None:

@@ -153,23 +153,22 @@ def _robot(kind: str, robot_id: str, sim_step: str | None, seed: int, lattice, s
     if kind == "none":
         return NoMotionRobot(robot_id, lattice)
     import numpy as np
-    from pydantic import ValidationError
 
     from clients.sim import AssemblyState, load_world
     from clients.sim.lattice import LatticeConfig, draw_setup_state
     from clients.sim.robot import SimRobot
     from clients.sim.state import SimStateError, check_state
+    from protocols import ProtocolError, decode_model
 
     world = load_world()
     if sim_state is not None:
         try:
-            state = AssemblyState.model_validate_json(sim_state.read_bytes())
+            state = decode_model(AssemblyState, sim_state.read_bytes())
             check_state(world, state)
         except OSError as exc:
             _fail(f"{sim_state}: cannot read ({exc.strerror or exc})", 2)
-        except ValidationError as exc:
-            first = exc.errors()[0]
-            _fail(f"{sim_state}: {'.'.join(str(x) for x in first['loc']) or 'top level'}: {first['msg']}", 1)
+        except ProtocolError as exc:  # not JSON, or not an assembly state: one line, as for --lattice
+            _fail(f"{sim_state}: {exc.message}", 1)
         except SimStateError as exc:
             _fail(f"{sim_state}: {str(exc).splitlines()[0]}", 1)
         return SimRobot(world, state, robot_id=robot_id)
