@@ -98,6 +98,10 @@ class VisionSettings(_Section):
     max_fps: float = Field(default=15.0, gt=0)
     # Frames of up to this many sessions go through the detector in one call (assistant.vision).
     max_batch: int = Field(default=8, ge=1, le=64)
+    # Look-alike identity and slot state re-read from crops of the frame as streamed
+    # (assistant.perception.slot_identity); weights None -> the shipped classifier.
+    slot_identity: bool = True
+    slot_identity_weights: str | None = None
 
 
 class DeficitConfig(_Section):

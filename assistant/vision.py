@@ -41,6 +41,7 @@ from assistant.perception import (
     int8_graph_path,
     int8_graph_problem,
 )
+from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig, SlotIdentityError
 from kb import TaskKB
 from protocols import CameraGeometry, CameraIntrinsics, Detection, Evidence, Pose, ProtocolError
 
@@ -97,12 +98,20 @@ class FrameRequest:
 class FrameAnalyzer:
     """Shared detector + per-session perception pipelines; frames of concurrent sessions batched."""
 
-    def __init__(self, kb: TaskKB, detector: Detector, config: PerceptionConfig, max_batch: int = 8) -> None:
+    def __init__(
+        self,
+        kb: TaskKB,
+        detector: Detector,
+        config: PerceptionConfig,
+        max_batch: int = 8,
+        slot_identity: SlotIdentityClassifier | None = None,
+    ) -> None:
         if max_batch < 1:
             raise ValueError(f"max_batch must be >= 1, got {max_batch}")
         self.kb = kb
         self.detector = detector
         self.config = config
+        self._slot_identity = slot_identity  # shared by the sessions' pipelines (None: each builds its own)
         self.max_batch = max_batch
         self._pipelines: dict[str, PerceptionPipeline] = {}
         self._providers: dict[str, KnownPoseProvider] = {}
@@ -120,6 +129,11 @@ class FrameAnalyzer:
         """Frames queued for the next detector call."""
         with self._queue_lock:
             return len(self._waiting)
+
+    @property
+    def slot_identity(self) -> SlotIdentityClassifier | None:
+        """The crop classifier the sessions' pipelines share (None: each builds its own, or off)."""
+        return self._slot_identity
 
     @property
     def detector_lock(self) -> threading.Lock:
@@ -143,12 +157,21 @@ class FrameAnalyzer:
             )
         except ValueError as exc:
             raise RuntimeError(f"bad vision settings: {exc}") from None
-        config = PerceptionConfig(weights=weights, detector=det_cfg)
+        crops: Path | Literal[False] | None = False
+        if settings.slot_identity:
+            crops = Path(settings.slot_identity_weights) if settings.slot_identity_weights else None
+        config = PerceptionConfig(weights=weights, detector=det_cfg, slot_identity=crops)
         try:
             detector = Detector(config.weights, det_cfg)
         except PerceptionError as exc:
             raise RuntimeError(f"cannot load the detector: {exc}") from None
-        analyzer = cls(kb, detector, config, max_batch=settings.max_batch)
+        shared = None
+        if crops is not False:
+            try:
+                shared = SlotIdentityClassifier(SlotIdentityConfig(weights=crops))
+            except SlotIdentityError as exc:
+                raise RuntimeError(f"cannot load the slot-identity classifier: {exc}") from None
+        analyzer = cls(kb, detector, config, max_batch=settings.max_batch, slot_identity=shared)
         analyzer.warmup()
         return analyzer
 
@@ -168,7 +191,9 @@ class FrameAnalyzer:
             if session not in self._pipelines:
                 provider = KnownPoseProvider()
                 self._providers[session] = provider
-                self._pipelines[session] = PerceptionPipeline(self.kb, self.config, provider, self.detector)
+                self._pipelines[session] = PerceptionPipeline(
+                    self.kb, self.config, provider, self.detector, slot_identity=self._slot_identity
+                )
             return self._pipelines[session], self._providers[session]
 
     def forget(self, session: str) -> None:

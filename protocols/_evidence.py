@@ -79,6 +79,9 @@ class Detection(_Frozen):
     presence_energy: float = 0.0  # log-sum-exp of the slot's class logits
     track_id: int | None = None
     identity_safe: bool = True  # False when the box was bridged by flow, not seen by the detector
+    # belief that the part is in the state its claims assert, read from a crop of the frame
+    # (assistant.perception.slot_identity); None: not read
+    slot_state: float | None = Field(default=None, ge=0.0, le=1.0)
 
 
 class TrackState(_Frozen):

@@ -28,6 +28,7 @@ from assistant.perception.identity_reliability import (
 )
 from assistant.perception.roles import ABSENCE_MIN_TARGET, Absence, claim_role_evidence, slot_occupied
 from assistant.perception.scene_graph import scene_relations
+from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
 from kb import TaskKB
 from protocols import CameraGeometry, Detection, Evidence
@@ -58,20 +59,35 @@ class PerceptionConfig(BaseModel):
     # apart in a slot. None: the file measured for the shipped student, when the shipped student
     # runs (other weights are not described by it); a path: that file; False: off.
     identity_reliability: Path | Literal[False] | None = None
+    # slot_identity.py: re-read the within-family identity of look-alike detections from crops of
+    # the frame as streamed. None: the shipped classifier; a path: that file; False: off.
+    slot_identity: Path | Literal[False] | None = None
     # roles.py, claims without a target: the workpiece origin (world), projected with the frame's
     # camera pose, is where their part belongs; None: such claims read presence only
     workpiece_origin: tuple[float, float, float] | None = (0.0, 0.0, 0.0)
 
 
-def _reliability(config: PerceptionConfig, detector: object) -> IdentityReliability | None:
-    """The identity reliability the pipeline applies (``PerceptionConfig.identity_reliability``)."""
+def _slot_identity(config: PerceptionConfig) -> SlotIdentityClassifier | None:
+    if config.slot_identity is False:
+        return None
+    return SlotIdentityClassifier(SlotIdentityConfig(weights=config.slot_identity))
+
+
+def _reliability(
+    config: PerceptionConfig, detector: object, slot_identity: SlotIdentityClassifier | None
+) -> IdentityReliability | None:
+    """The identity reliability the pipeline applies (``PerceptionConfig.identity_reliability``):
+    by default the file measured for the shipped student, with or without the shipped slot-identity
+    classifier, whichever runs; nothing for other weights (the files do not describe them)."""
     if config.identity_reliability is False:
         return None
     if config.identity_reliability is not None:
         return load_identity_reliability(config.identity_reliability)
     weights = getattr(detector, "weights", None)
     shipped = weights is not None and Path(weights).resolve() == DEFAULT_WEIGHTS.resolve()
-    return shipped_identity_reliability() if shipped else None
+    if not shipped or (slot_identity is not None and not slot_identity.shipped):
+        return None
+    return shipped_identity_reliability(slot_identity=slot_identity is not None)
 
 
 def layout_embedding(
@@ -105,7 +121,10 @@ class PerceptionPipeline:
         config: PerceptionConfig | None = None,
         geometry: GeometryProvider | None = None,
         detector: Detector | None = None,
+        slot_identity: SlotIdentityClassifier | None = None,
     ) -> None:
+        """``slot_identity``: a classifier to share between pipelines (default: one built from
+        ``config.slot_identity``; ignored when that is False)."""
         self.kb = kb
         self.config = config or PerceptionConfig()
         self.detector = detector or Detector(self.config.weights, self.config.detector)
@@ -118,7 +137,10 @@ class PerceptionPipeline:
         self.tracker = Tracker(self.detector.names, self.config.tracker) if self.config.track else None
         self.identity = IdentityAccumulator(self.detector.names, self.config.tracker.identity_keep)
         self.geometry = geometry
-        self.reliability = _reliability(self.config, self.detector)
+        self.slot_identity = (
+            None if self.config.slot_identity is False else slot_identity or _slot_identity(self.config)
+        )
+        self.reliability = _reliability(self.config, self.detector, self.slot_identity)
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
         self._pairs: list[tuple[str, str]] = []
@@ -176,6 +198,8 @@ class PerceptionPipeline:
         if t_ns < 0:
             raise PerceptionError("bad_timestamp", f"t_ns must be >= 0, got {t_ns}")
         dets = self.detector.detect(rgb) if detections is None else list(detections)
+        if self.slot_identity is not None:  # look-alikes re-read from crops of the frame
+            dets = self.slot_identity.refine(rgb, dets, self.detector.names)
         tracks = []
         if self.tracker is not None:
             dets, tracks = self.tracker.update(dets)

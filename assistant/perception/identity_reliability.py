@@ -37,7 +37,9 @@ __all__ = [
     "shipped_identity_reliability",
 ]
 
-_SHIPPED = Path(__file__).resolve().parent / "weights" / "identity_reliability.json"
+_WEIGHTS = Path(__file__).resolve().parent / "weights"
+_SHIPPED = _WEIGHTS / "identity_reliability.json"  # the student with the slot-identity classifier
+_SHIPPED_DETECTOR_ONLY = _WEIGHTS / "identity_reliability_detector_only.json"
 
 
 class IdentityReliabilityError(ValueError):
@@ -95,6 +97,8 @@ def load_identity_reliability(path: str | Path) -> IdentityReliability:
         raise IdentityReliabilityError(f"{p}: {where}: {first['msg']}") from None
 
 
-def shipped_identity_reliability() -> IdentityReliability | None:
-    """The reliability measured for the shipped student (None when none is shipped)."""
-    return load_identity_reliability(_SHIPPED) if _SHIPPED.exists() else None
+def shipped_identity_reliability(slot_identity: bool = True) -> IdentityReliability | None:
+    """The reliability measured for the shipped student, with the shipped slot-identity classifier
+    or without it (None when none is shipped)."""
+    path = _SHIPPED if slot_identity else _SHIPPED_DETECTOR_ONLY
+    return load_identity_reliability(path) if path.exists() else None

@@ -24,6 +24,12 @@ family likewise. Then, with conf the detector confidence:
 
 A role whose cue is unobserved gets score 0 and support 0.5 (no evidence either way).
 
+Slot state (``Detection.slot_state``, read from a crop of the frame by ``slot_identity.py``): the
+relation roles' support is capped by the belief that the part is in the state its claims assert, so
+a gear sitting high on its shaft, whose box lies inside the housing's like an inserted one's, does
+not support "inserted"; a part far from its target is not capped (its relation cues already count
+only as much as it is the claim's part).
+
 Slot choice near the target (``slot_near_target=True``; a look-alike lying on the table must not
 stand for the part in the slot): the slot is the family detection with the highest
 ``conf * (0.25 + 0.75 near x inside)``, near being the scene-graph belief that it is close to the
@@ -263,7 +269,7 @@ def claim_role_evidence(
                 score=_clip(conf * abs(own - twin)), support=_clip(0.5 + 0.5 * (own - twin))
             )
         elif target is None and cue != "presence" and at_origin is not None:
-            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(at_origin))
+            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(_capped(at_origin, slot, far)))
         elif cue == "presence" or target is None:
             roles[role] = RoleEvidence(score=_clip(conf), support=_clip(slot.confidence))
         elif tgt is None or rel is None:
@@ -272,5 +278,13 @@ def claim_role_evidence(
             score = _clip(min(conf, tgt.confidence) * (own if far else 1.0))
             belief = rel["gap"] if cue == "gap" else rel[cue]
             support = 1.0 - belief if cue == "gap" else belief
-            roles[role] = RoleEvidence(score=score, support=_clip(support))
+            roles[role] = RoleEvidence(score=score, support=_clip(_capped(support, slot, far)))
     return ClaimEvidence(roles=roles)
+
+
+def _capped(support: float, slot: Detection, far: bool) -> float:
+    """A relation role's support, capped by the slot's state belief when a crop was read
+    (``Detection.slot_state``): boxes cannot see a part sitting high in its slot, the crop can."""
+    if slot.slot_state is None or far:
+        return support
+    return min(support, slot.slot_state)

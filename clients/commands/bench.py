@@ -60,6 +60,15 @@ def perception(
         "float32", "--precision", help="float32, or int8 (the weights' quantized graph, the service's)."
     ),
     task: str = typer.Option("gearbox", "--task"),
+    width: int = typer.Option(320, "--width", min=32, help="Rendered frame width (the glasses stream 480)."),
+    height: int = typer.Option(
+        240, "--height", min=32, help="Rendered frame height (the glasses stream 360)."
+    ),
+    slot_identity: bool = typer.Option(
+        True,
+        "--slot-identity/--no-slot-identity",
+        help="The crop classifier for look-alikes (timed alone too).",
+    ),
     json_out: Path | None = typer.Option(None, "--json", help="Also write the figures here."),
 ) -> None:
     """p50/p95 per-frame evidence time at IMGSZ on rendered frames."""
@@ -84,7 +93,7 @@ def perception(
     world = load_world(default_world_path())
     total = frames + warmup
     rendered = []
-    with Renderer(world, 320, 240) as renderer:
+    with Renderer(world, width, height) as renderer:
         for i in range(total):
             state = AssemblyState(parts=_STATES[(i // 20) % len(_STATES)])
             cam = CameraSpec.orbit(
@@ -99,6 +108,7 @@ def perception(
             PerceptionConfig(
                 weights=weights,
                 detector=DetectorConfig(imgsz=imgsz, threads=threads, backend=backend, precision=precision),
+                slot_identity=None if slot_identity else False,
             ),
             geometry=geometry,
         )
@@ -106,17 +116,24 @@ def perception(
         fail(exc)
     times: list[float] = []
     det_times: list[float] = []
+    crop_times: list[float] = []
     for i, (rgb, pose, intr) in enumerate(rendered):
         geometry.set_pose(pose, intr)
         t0 = time.perf_counter()
         pipe.process(rgb, t_ns=i * 100_000_000)
         dt = (time.perf_counter() - t0) * 1000
         t1 = time.perf_counter()
-        pipe.detector.detect(rgb)
+        dets = pipe.detector.detect(rgb)
         dd = (time.perf_counter() - t1) * 1000
+        if pipe.slot_identity is not None:
+            t2 = time.perf_counter()
+            pipe.slot_identity.refine(rgb, dets, pipe.detector.names)
+            dc = (time.perf_counter() - t2) * 1000
         if i >= warmup:
             times.append(dt)
             det_times.append(dd)
+            if pipe.slot_identity is not None:
+                crop_times.append(dc)
     figures = {
         "frames": len(times),
         "imgsz": imgsz,
@@ -127,11 +144,20 @@ def perception(
         "evidence_ms_p95": round(_percentile(times, 95), 2),
         "detector_ms_p50": round(_percentile(det_times, 50), 2),
         "detector_ms_p95": round(_percentile(det_times, 95), 2),
+        "frame_size": [width, height],
+        "slot_identity_ms_p50": round(_percentile(crop_times, 50), 2) if crop_times else None,
+        "slot_identity_ms_p95": round(_percentile(crop_times, 95), 2) if crop_times else None,
     }
     typer.echo(
         f"perception evidence per frame at {imgsz} px ({len(times)} frames, {backend} {precision}, {threads} threads): "
         f"p50 {figures['evidence_ms_p50']:.1f} ms, p95 {figures['evidence_ms_p95']:.1f} ms "
-        f"(detector alone p50 {figures['detector_ms_p50']:.1f} ms, p95 {figures['detector_ms_p95']:.1f} ms)"
+        f"(detector alone p50 {figures['detector_ms_p50']:.1f} ms, p95 {figures['detector_ms_p95']:.1f} ms"
+        + (
+            f"; slot identity alone p50 {figures['slot_identity_ms_p50']:.1f} ms, p95 {figures['slot_identity_ms_p95']:.1f} ms"
+            if crop_times
+            else "; slot identity off"
+        )
+        + f"; frames {width}x{height})"
     )
     if json_out is not None:
         json_out.write_text(json.dumps(figures, indent=2) + "\n")

@@ -458,3 +458,60 @@ def reliability_cmd(
         )
     typer.echo("\n".join(lines))
     typer.echo(f"wrote {out}")
+
+
+@app.command("identity")
+def identity_cmd(
+    sessions: list[Path] = typer.Option(
+        [], "--sessions", help="Rendered operator sessions (`sim session` folders, or a folder of them)."
+    ),
+    data: list[Path] = typer.Option(
+        [], "--data", help="Dataset exports (`sim dataset`, e.g. --pairs-frac 1)."
+    ),
+    test: list[Path] = typer.Option(
+        [], "--test", help="Held-out rendered sessions to score the classifier on (truth boxes)."
+    ),
+    out: Path = typer.Option(..., "-o", "--out", help="Slot-identity file to write (.pt)."),
+    task: str = _TASK,
+    epochs: int = typer.Option(10, "--epochs", min=1),
+    frame_step: int = typer.Option(1, "--frame-step", min=1, help="Every k-th session frame."),
+    seed: int = typer.Option(0, "--seed"),
+    source: str | None = typer.Option(None, "--source", help="What the training data were."),
+) -> None:
+    """Train the slot-identity crop classifier (assistant.perception.slot_identity) and score it on
+    held-out sessions; writes OUT and OUT.json (its scores per look-alike family)."""
+    from assistant.perception.slot_identity import SlotIdentityError
+    from assistant.twinswap.slot_identity_training import (
+        SlotIdentityTrainConfig,
+        collect_crops,
+        score_slot_identity,
+        train_slot_identity,
+    )
+    from kb import load_kb
+
+    if not sessions and not data:
+        fail("give training data: --sessions and/or --data", EXIT_USAGE)
+    kb = load_kb(task_file(task))
+    cfg = SlotIdentityTrainConfig(epochs=epochs, seed=seed, frame_step=frame_step)
+    try:
+        crops = collect_crops(kb, sessions, data, cfg)
+        typer.echo(f"{len(crops)} training crops")
+        what = source or ", ".join(str(p) for p in [*sessions, *data])
+        train_slot_identity(kb, crops, out, cfg, source=what, log=typer.echo)
+        report: dict = {"weights": out.name, "source": what, "train_crops": len(crops), "test": {}}
+        for folder in test:
+            held = collect_crops(kb, [folder], [], SlotIdentityTrainConfig(frame_step=2), jitter=False)
+            report["test"][str(folder)] = score_slot_identity(out, held)
+    except (ValueError, SlotIdentityError, OSError) as exc:
+        fail(str(exc))
+    report_path = out.with_suffix(out.suffix + ".json")
+    report_path.write_text(json.dumps(report, indent=1) + "\n")
+    for folder, fams in report["test"].items():
+        typer.echo(f"held out: {folder}")
+        for fam, row in fams.items():
+            for where in ("all", "slot"):
+                r = row[where]
+                ba = "-" if r["balanced_accuracy"] is None else f"{r['balanced_accuracy']:.3f}"
+                acc = ", ".join(f"{p} {a:.3f} ({r['crops'][p]})" for p, a in r["accuracy"].items())
+                typer.echo(f"  {fam} {where}: balanced accuracy {ba}; {acc}")
+    typer.echo(f"wrote {out} and {report_path}")

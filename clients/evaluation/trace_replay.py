@@ -67,6 +67,11 @@ class ReplayOptions(BaseModel):
     absence_weight: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
     absence_min_target: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
+    # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one, False off;
+    # with ``evidence: detections`` it re-reads the recorded look-alike detections on the frames
+    slot_identity: Path | Literal[False] | None = None
+    # PerceptionConfig.identity_reliability: None the file measured for what runs, False off
+    identity_reliability: Path | Literal[False] | None = None
     speech: Literal["rerun", "recorded"] = "rerun"
     # the service's parser: the rules with the learned intent classifier (assistant.config.IntentSettings)
     intent_classifier: bool = True
@@ -184,15 +189,33 @@ def _evidence_source(
     if options.identity_keep is not None:
         tracker = tracker.model_copy(update={"identity_keep": options.identity_keep})
     if options.evidence == "detections":
+        from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
+
         names = {d.class_id: d.label for ev in rec.evidence.values() for d in ev.detections}
         identity = IdentityAccumulator(names, tracker.identity_keep)
+        crops = None
+        if options.slot_identity is not False:
+            crops = SlotIdentityClassifier(SlotIdentityConfig(weights=options.slot_identity))
         # the recorded detections are the service's detector's; the shipped one's reliability applies
-        reliability = shipped_identity_reliability() if options.weights is None else None
+        reliability = None
+        if options.identity_reliability not in (None, False):
+            from assistant.perception.identity_reliability import load_identity_reliability
+
+            reliability = load_identity_reliability(options.identity_reliability)
+        elif (
+            options.identity_reliability is None
+            and options.weights is None
+            and (crops is None or crops.shipped)
+        ):
+            reliability = shipped_identity_reliability(slot_identity=crops is not None)
         for t_ns, jpeg in rec.frames:
             ev = rec.evidence.get(t_ns)
             if ev is None:
                 continue
-            dets = identity.update(list(ev.detections), {t.track_id for t in ev.tracks})
+            dets = list(ev.detections)
+            if crops is not None:  # idempotent: the same box gives the same crop and shares
+                dets = crops.refine(decode_jpeg(jpeg), dets, names)
+            dets = identity.update(dets, {t.track_id for t in ev.tracks})
             near = (
                 PerceptionConfig().slot_near_target
                 if options.slot_near_target is None
@@ -210,7 +233,13 @@ def _evidence_source(
 
         precision, _why = resolve_precision(options.weights, "onnxruntime")
     det_cfg = DetectorConfig(imgsz=options.imgsz, conf=options.conf, precision=precision)
-    config = PerceptionConfig(weights=options.weights, detector=det_cfg, tracker=tracker)
+    config = PerceptionConfig(
+        weights=options.weights,
+        detector=det_cfg,
+        tracker=tracker,
+        slot_identity=options.slot_identity,
+        identity_reliability=options.identity_reliability,
+    )
     if options.slot_near_target is not None:
         config = config.model_copy(update={"slot_near_target": options.slot_near_target})
     if options.absence_weight is not None:

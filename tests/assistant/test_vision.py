@@ -92,7 +92,10 @@ def test_waiting_frames_of_four_sessions_run_in_one_detector_call(analyzer: Fram
     assert analyzer.batches.get(4, 0) == before.get(4, 0) + 1
     for (_session, jpeg, _pose), ev in zip(requests, results, strict=True):
         assert isinstance(ev, Evidence) and ev.geometry.source == "known"
-        alone = analyzer.detector.detect(decode_jpeg(jpeg))
+        rgb = decode_jpeg(jpeg)
+        alone = analyzer.detector.detect(rgb)
+        assert analyzer.slot_identity is not None  # the service's default: look-alikes re-read from crops
+        alone = analyzer.slot_identity.refine(rgb, alone, analyzer.detector.names)
         assert [d.label for d in ev.detections] == [d.label for d in alone]
         for a, b in zip(ev.detections, alone, strict=True):
             assert a.box == pytest.approx(b.box, abs=1e-2)

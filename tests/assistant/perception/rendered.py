@@ -7,13 +7,19 @@ from functools import lru_cache
 from clients.sim import AssemblyState, CameraSpec, Renderer, RenderResult, default_world_path, load_world
 
 
-@lru_cache(maxsize=1)
-def renderer() -> Renderer:
-    return Renderer(load_world(default_world_path()), 320, 240)
+@lru_cache(maxsize=2)
+def renderer(width: int = 320, height: int = 240) -> Renderer:
+    return Renderer(load_world(default_world_path()), width, height)
 
 
 def render(
-    parts: dict[str, str], yaw: float = 0.0, elevation: float = 45.0, distance: float = 0.40
+    parts: dict[str, str],
+    yaw: float = 0.0,
+    elevation: float = 45.0,
+    distance: float = 0.40,
+    size: tuple[int, int] = (320, 240),
 ) -> RenderResult:
+    """One view; ``size`` (width, height): 320x240 as the detector's training images, 480x360 as
+    the simulated glasses stream."""
     cam = CameraSpec.orbit(yaw_deg=yaw, elevation_deg=elevation, distance_m=distance)
-    return renderer().render(AssemblyState(parts=parts), cam)
+    return renderer(*size).render(AssemblyState(parts=parts), cam)

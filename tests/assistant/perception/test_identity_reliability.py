@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from assistant.perception import DEFAULT_WEIGHTS, PerceptionConfig, claim_role_evidence
@@ -77,12 +78,34 @@ def test_the_pipeline_applies_the_shipped_file_only_to_the_shipped_student(tmp_p
         def __init__(self, path: Path) -> None:
             self.weights = path
 
-    shipped = shipped_identity_reliability()
-    assert shipped is not None and shipped.families  # measured for the shipped student
-    assert _reliability(PerceptionConfig(), _Weights(DEFAULT_WEIGHTS)) == shipped
-    assert _reliability(PerceptionConfig(), _Weights(tmp_path / "other.pt")) is None  # not described by it
-    assert _reliability(PerceptionConfig(identity_reliability=False), _Weights(DEFAULT_WEIGHTS)) is None
+    from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
+    from assistant.twinswap.slot_identity_training import (
+        CropSet,
+        SlotIdentityTrainConfig,
+        train_slot_identity,
+    )
+
+    crops = SlotIdentityClassifier()
+    shipped = shipped_identity_reliability()  # the student with the shipped crop classifier
+    alone = shipped_identity_reliability(slot_identity=False)  # the student alone
+    assert shipped is not None and shipped.families and alone is not None and alone.families
+    assert shipped != alone and "slot_identity" in shipped.detector
+    # the crops tell the small gears apart where the detector alone is at chance
+    assert shipped.of("small_gear_t2") > 0.8 > 0.2 > alone.of("small_gear_t2")
+    assert _reliability(PerceptionConfig(), _Weights(DEFAULT_WEIGHTS), crops) == shipped
+    assert _reliability(PerceptionConfig(), _Weights(DEFAULT_WEIGHTS), None) == alone
+    assert _reliability(PerceptionConfig(), _Weights(tmp_path / "other.pt"), crops) is None  # not described
+    assert (
+        _reliability(PerceptionConfig(identity_reliability=False), _Weights(DEFAULT_WEIGHTS), crops) is None
+    )
+    # another crop classifier beside the shipped student is not described by either file
+    parts = crops.model.parts
+    tiny = CropSet(np.zeros((4, 32, 32, 3), np.uint8), np.array([0, 1, 0, 1]), np.ones(4, bool), parts)
+    other = tmp_path / "other_crops.pt"
+    train_slot_identity(KB, tiny, other, SlotIdentityTrainConfig(crop=32, epochs=1, batch=2, threads=1))
+    mine = SlotIdentityClassifier(SlotIdentityConfig(weights=other))
+    assert _reliability(PerceptionConfig(), _Weights(DEFAULT_WEIGHTS), mine) is None
     own = tmp_path / "own.json"
     own.write_text(_reliability_of(0.3).model_dump_json())
-    got = _reliability(PerceptionConfig(identity_reliability=own), _Weights(tmp_path / "other.pt"))
+    got = _reliability(PerceptionConfig(identity_reliability=own), _Weights(tmp_path / "other.pt"), crops)
     assert got is not None and got.of("small_gear_t8") == 0.3

@@ -170,3 +170,21 @@ def test_a_claim_without_a_target_reads_the_workpiece_origin_when_the_camera_is_
     faint = on_fixture.model_copy(update={"confidence": 0.25})
     both = claim_role_evidence(KB, "housing_placed", [twin, faint], slot_near_target=True, anchor=origin)
     assert both.roles["containment"].support == 1.0
+
+
+def test_a_slot_state_read_from_the_crop_caps_the_relation_roles_not_the_identity() -> None:
+    inside = (150, 110, 200, 140)
+    seated = _gear("large_gear_t3", inside, 0.9)
+    high = seated.model_copy(update={"slot_state": 0.1})  # the crop sees it sitting high on its shaft
+    sure = seated.model_copy(update={"slot_state": 0.95})
+    base = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, seated], slot_near_target=True)
+    capped = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, high], slot_near_target=True)
+    kept = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, sure], slot_near_target=True)
+    assert base.roles["insertion"].support > 0.9
+    for role, ev in capped.roles.items():
+        if KB.role_cues[role] in ("identity", "identity_margin"):
+            assert ev == base.roles[role]  # who is in the slot: not the state's business
+        else:
+            assert ev.support == pytest.approx(min(base.roles[role].support, 0.1))
+            assert ev.score == base.roles[role].score  # as observed as before: now against the claim
+    assert kept.roles["insertion"].support == pytest.approx(min(base.roles["insertion"].support, 0.95))
