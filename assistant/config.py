@@ -99,8 +99,10 @@ class VisionSettings(_Section):
     # Frames of up to this many sessions go through the detector in one call (assistant.vision).
     max_batch: int = Field(default=8, ge=1, le=64)
     # Look-alike identity and slot state re-read from crops of the frame as streamed
-    # (assistant.perception.slot_identity); weights None -> the shipped classifier.
-    slot_identity: bool = True
+    # (assistant.perception.slot_identity); weights None -> the shipped classifier. Off by default:
+    # on the simulated cell it lifts agreement and latency but makes false assertions the detector
+    # alone does not (README, live claims).
+    slot_identity: bool = False
     slot_identity_weights: str | None = None
 
 

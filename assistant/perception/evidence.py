@@ -60,8 +60,10 @@ class PerceptionConfig(BaseModel):
     # runs (other weights are not described by it); a path: that file; False: off.
     identity_reliability: Path | Literal[False] | None = None
     # slot_identity.py: re-read the within-family identity of look-alike detections from crops of
-    # the frame as streamed. None: the shipped classifier; a path: that file; False: off.
-    slot_identity: Path | Literal[False] | None = None
+    # the frame as streamed. None: the shipped classifier; a path: that file; False: off (the
+    # default: on the simulated cell's replays it lifts agreement and latency but makes false
+    # assertions the detector alone does not - README, live claims)
+    slot_identity: Path | Literal[False] | None = False
     # roles.py, claims without a target: the workpiece origin (world), projected with the frame's
     # camera pose, is where their part belongs; None: such claims read presence only
     workpiece_origin: tuple[float, float, float] | None = (0.0, 0.0, 0.0)

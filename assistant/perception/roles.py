@@ -28,7 +28,8 @@ Slot state (``Detection.slot_state``, read from a crop of the frame by ``slot_id
 relation roles' support is capped by the belief that the part is in the state its claims assert, so
 a gear sitting high on its shaft, whose box lies inside the housing's like an inserted one's, does
 not support "inserted"; a part far from its target is not capped (its relation cues already count
-only as much as it is the claim's part).
+only as much as it is the claim's part), nor one whose target carries a later part (a seated lid over
+the gears: the crop of a gear under it cannot show how the gear sits, and read it as not inserted).
 
 Slot choice near the target (``slot_near_target=True``; a look-alike lying on the table must not
 stand for the part in the slot): the slot is the family detection with the highest
@@ -61,6 +62,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from assistant.perception.identity_reliability import IdentityReliability
+from assistant.perception.metrics import box_iou
 from assistant.perception.scene_graph import relation_scores
 from kb import TaskKB
 from protocols import ClaimEvidence, Detection, RoleEvidence, TrackState
@@ -115,7 +117,9 @@ def _slot(
     """The detection standing for the claim's slot: the family detection with the highest
     ``conf * (0.25 + 0.75 in_place)``, in_place the belief that it is in the target's slot (near and
     overlapping it) or, for a claim without a target, that it holds the workpiece origin ``anchor``
-    (module docstring); the most confident one when neither is known."""
+    and, when a crop was read, looks in its asserted state (``slot_state``: a lid lowered onto the
+    base, read as the base by the detector, holds the origin too); the most confident one when
+    neither is known."""
     allowed = set(family)
     cands = [d for d in dets if d.label in allowed]
     if not cands:
@@ -129,7 +133,7 @@ def _slot(
     elif anchor is not None:
 
         def in_place(d: Detection) -> float:
-            return _holds(d.box, anchor)
+            return _holds(d.box, anchor) * (1.0 if d.slot_state is None else d.slot_state)
 
     else:
         return max(cands, key=lambda d: d.confidence)
@@ -164,10 +168,23 @@ def _family_probs(det: Detection, family: list[str]) -> tuple[float, float]:
 def _covered(kb: TaskKB, claim_id: str, detections: list[Detection], tgt: Detection) -> bool:
     """A part that a later step puts on the same target is seen on it: it may hide this claim's part
     (a seated cover hides the gears under it), so the empty slot is not seen."""
+    later = _later_parts(kb, claim_id)
+    return any(d.label in later and relation_scores(d.box, tgt.box)["near"] >= FAR_NEAR for d in detections)
+
+
+def _under_later_part(kb: TaskKB, claim_id: str, detections: list[Detection], slot: Detection) -> bool:
+    """A part that a later step puts on the same target covers most of the slot's box (a lid over
+    the gears): the crop of the slot sees the lid."""
+    later = _later_parts(kb, claim_id)
+    return any(d.label in later and relation_scores(slot.box, d.box)["inside"] >= 0.5 for d in detections)
+
+
+def _later_parts(kb: TaskKB, claim_id: str) -> set[str]:
+    """The parts (and their look-alikes) that later steps put on this claim's target."""
     step = kb.step_of_claim(claim_id)
     target = kb.claim(claim_id).entities.get("target")
     if step is None or target is None:
-        return False
+        return set()
     order = kb.step_order()
     later: set[str] = set()
     for sid in order[order.index(step.id) + 1 :]:
@@ -175,7 +192,7 @@ def _covered(kb: TaskKB, claim_id: str, detections: list[Detection], tgt: Detect
             entities = kb.claim(cid).entities
             if entities.get("target") == target and entities.get("part"):
                 later.update(part_family(kb, entities["part"]))
-    return any(d.label in later and relation_scores(d.box, tgt.box)["near"] >= FAR_NEAR for d in detections)
+    return later
 
 
 def claim_slot(
@@ -251,6 +268,13 @@ def claim_role_evidence(
     at_origin = (
         _holds(slot.box, anchor) if slot is not None and target is None and anchor is not None else None
     )
+    state = (
+        _pooled_state(slot, [d for d in detections if d.label in set(family)]) if slot is not None else None
+    )
+    if slot is not None and target is None:
+        state = slot.slot_state  # the base at the origin was chosen by its own crop (``_slot``)
+    if state is not None and slot is not None and _under_later_part(kb, claim_id, detections, slot):
+        state = None  # a later part over this one hides how it sits
     for role in claim.roles():
         cue = kb.role_cues.get(role)
         if slot is None or cue is None:
@@ -269,7 +293,7 @@ def claim_role_evidence(
                 score=_clip(conf * abs(own - twin)), support=_clip(0.5 + 0.5 * (own - twin))
             )
         elif target is None and cue != "presence" and at_origin is not None:
-            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(_capped(at_origin, slot, far)))
+            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(_capped(at_origin, state, far)))
         elif cue == "presence" or target is None:
             roles[role] = RoleEvidence(score=_clip(conf), support=_clip(slot.confidence))
         elif tgt is None or rel is None:
@@ -278,13 +302,33 @@ def claim_role_evidence(
             score = _clip(min(conf, tgt.confidence) * (own if far else 1.0))
             belief = rel["gap"] if cue == "gap" else rel[cue]
             support = 1.0 - belief if cue == "gap" else belief
-            roles[role] = RoleEvidence(score=score, support=_clip(_capped(support, slot, far)))
+            roles[role] = RoleEvidence(score=score, support=_clip(_capped(support, state, far)))
     return ClaimEvidence(roles=roles)
 
 
-def _capped(support: float, slot: Detection, far: bool) -> float:
+SAME_PART_IOU = 0.3  # family detections overlapping the slot this much are boxes of the same part
+
+
+def _pooled_state(slot: Detection, family_dets: list[Detection]) -> float | None:
+    """The slot's state belief: the confidence-weighted mean of ``slot_state`` over the family
+    detections that overlap the slot's box by ``SAME_PART_IOU`` (the detector often leaves two boxes
+    on one part, and their crops can read it differently: 0.98 and 0.31 for one inserted gear);
+    None when no crop was read."""
+    same = [
+        d for d in family_dets
+        if d.slot_state is not None
+        and (d is slot or float(box_iou(np.array([d.box]), np.array([slot.box]))[0, 0]) >= SAME_PART_IOU)
+    ]  # fmt: skip
+    weight = sum(d.confidence for d in same)
+    if not same or weight <= 0:
+        return slot.slot_state
+    return sum(d.confidence * d.slot_state for d in same) / weight
+
+
+def _capped(support: float, state: float | None, far: bool) -> float:
     """A relation role's support, capped by the slot's state belief when a crop was read
-    (``Detection.slot_state``): boxes cannot see a part sitting high in its slot, the crop can."""
-    if slot.slot_state is None or far:
+    (``Detection.slot_state``, pooled over the part's boxes): boxes cannot see a part sitting high
+    in its slot, the crop can."""
+    if state is None or far:
         return support
-    return min(support, slot.slot_state)
+    return min(support, state)

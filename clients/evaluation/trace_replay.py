@@ -67,9 +67,10 @@ class ReplayOptions(BaseModel):
     absence_weight: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
     absence_min_target: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
-    # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one, False off;
-    # with ``evidence: detections`` it re-reads the recorded look-alike detections on the frames
-    slot_identity: Path | Literal[False] | None = None
+    # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one, False off
+    # (the service's default); with ``evidence: detections`` it re-reads the recorded look-alike
+    # detections on the frames
+    slot_identity: Path | Literal[False] | None = False
     # PerceptionConfig.identity_reliability: None the file measured for what runs, False off
     identity_reliability: Path | Literal[False] | None = None
     speech: Literal["rerun", "recorded"] = "rerun"

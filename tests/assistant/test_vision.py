@@ -94,8 +94,7 @@ def test_waiting_frames_of_four_sessions_run_in_one_detector_call(analyzer: Fram
         assert isinstance(ev, Evidence) and ev.geometry.source == "known"
         rgb = decode_jpeg(jpeg)
         alone = analyzer.detector.detect(rgb)
-        assert analyzer.slot_identity is not None  # the service's default: look-alikes re-read from crops
-        alone = analyzer.slot_identity.refine(rgb, alone, analyzer.detector.names)
+        assert analyzer.slot_identity is None  # the service's default: the detector's identity alone
         assert [d.label for d in ev.detections] == [d.label for d in alone]
         for a, b in zip(ev.detections, alone, strict=True):
             assert a.box == pytest.approx(b.box, abs=1e-2)
@@ -139,3 +138,17 @@ def test_each_session_keeps_its_own_tracker(analyzer: FrameAnalyzer, frames) -> 
     assert second[0].frame_index == 1  # type: ignore[union-attr]
     analyzer.forget("a")
     analyzer.forget("b")
+
+
+def test_the_slot_identity_classifier_is_shared_by_sessions_and_a_bad_file_fails_at_start(tmp_path) -> None:
+    kb = load_kb(shipped_task("gearbox"))
+    on = FrameAnalyzer.build(kb, VisionSettings(slot_identity=True))
+    assert on.slot_identity is not None and on.slot_identity.shipped
+    first, _ = on._pipeline("a")
+    second, _ = on._pipeline("b")
+    assert first.slot_identity is second.slot_identity is on.slot_identity
+    bad = tmp_path / "bad.pt"
+    bad.write_text("not weights")
+    with pytest.raises(RuntimeError, match="cannot load the slot-identity classifier") as err:
+        FrameAnalyzer.build(kb, VisionSettings(slot_identity=True, slot_identity_weights=str(bad)))
+    assert "\n" not in str(err.value)

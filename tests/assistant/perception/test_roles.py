@@ -188,3 +188,52 @@ def test_a_slot_state_read_from_the_crop_caps_the_relation_roles_not_the_identit
             assert ev.support == pytest.approx(min(base.roles[role].support, 0.1))
             assert ev.score == base.roles[role].score  # as observed as before: now against the claim
     assert kept.roles["insertion"].support == pytest.approx(min(base.roles["insertion"].support, 0.95))
+
+
+def test_a_base_part_read_at_the_origin_is_the_one_whose_crop_looks_placed() -> None:
+    # a lid being lowered onto the base, read as the base with high confidence, holds the origin too
+    lid_read_as_base = HOUSING.model_copy(
+        update={"box": (100, 80, 220, 140), "confidence": 0.95, "slot_state": 0.0}
+    )
+    base = HOUSING.model_copy(update={"confidence": 0.5, "slot_state": 1.0})
+    anchor = (160.0, 130.0)
+    ev = claim_role_evidence(
+        KB, "housing_placed", [lid_read_as_base, base], slot_near_target=True, anchor=anchor
+    )
+    relation = [
+        r
+        for r in KB.claim("housing_placed").roles()
+        if KB.role_cues[r] not in ("identity", "identity_margin")
+    ]
+    assert all(ev.roles[r].support > 0.9 for r in relation)  # the base's reading, not the lid's
+    alone = claim_role_evidence(
+        KB, "housing_placed", [lid_read_as_base], slot_near_target=True, anchor=anchor
+    )
+    assert all(alone.roles[r].support < 0.1 for r in relation)  # the only candidate does not look placed
+
+
+def test_two_boxes_on_one_part_pool_their_state_readings_by_confidence() -> None:
+    inside = (150, 110, 200, 140)
+    one = _gear("large_gear_t3", inside, 0.9, conf=0.67).model_copy(update={"slot_state": 0.3})
+    other = _gear("large_gear_t3", (151, 111, 201, 141), 0.9, conf=0.66).model_copy(
+        update={"slot_state": 0.98}
+    )
+    elsewhere = _gear("large_gear_t7", (10, 10, 40, 40), 0.9, conf=0.9).model_copy(update={"slot_state": 0.0})
+    ev = claim_role_evidence(
+        KB, "large_gear_inserted", [HOUSING, one, other, elsewhere], slot_near_target=True
+    )
+    pooled = (0.67 * 0.3 + 0.66 * 0.98) / (0.67 + 0.66)  # the far look-alike does not count
+    assert ev.roles["insertion"].support == pytest.approx(pooled)  # above 0.5: the cap is the belief
+
+
+def test_a_part_under_a_later_part_keeps_its_box_reading() -> None:
+    inside = (150, 110, 200, 140)
+    gear = _gear("large_gear_t3", inside, 0.9).model_copy(
+        update={"slot_state": 0.02}
+    )  # the crop sees the lid
+    lid = Detection(label="cover_t5", class_id=6, box=(95, 95, 225, 160), confidence=0.9)
+    beside = Detection(label="cover_t5", class_id=6, box=(230, 95, 330, 160), confidence=0.9)
+    under = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, gear, lid], slot_near_target=True)
+    assert under.roles["insertion"].support > 0.9  # not capped: the lid hides how the gear sits
+    near = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, gear, beside], slot_near_target=True)
+    assert near.roles["insertion"].support == pytest.approx(0.02)  # a lid beside it hides nothing

@@ -112,8 +112,8 @@ def test_a_bad_file_is_one_line(tmp_path) -> None:
 def test_the_pipeline_reads_the_slot_identity_and_state_for_the_claims() -> None:
     from assistant.perception import PerceptionConfig, PerceptionPipeline
 
-    on = PerceptionPipeline(KB)
-    off = PerceptionPipeline(KB, PerceptionConfig(slot_identity=False))
+    on = PerceptionPipeline(KB, PerceptionConfig(slot_identity=None))  # the shipped classifier
+    off = PerceptionPipeline(KB)  # the default: off
     assert on.slot_identity is not None and off.slot_identity is None
     ident = {"right": [], "twin": []}
     for case, gear in (("right", "small_gear_t2"), ("twin", "small_gear_t8")):
