@@ -186,14 +186,13 @@ class SlotIdentityClassifier:
         self._family = {p: fam for fam in self.model.families for p in fam}
         self._family_index = {p: i for i, fam in enumerate(self.model.families) for p in fam}
         self._mask = family_mask(self.model)
+        import torch
+
+        torch.set_num_threads(self.config.threads)  # once: torch's intra-op pool is per process
 
     @property
     def shipped(self) -> bool:
         return self.path.resolve() == SHIPPED_SLOT_IDENTITY.resolve()
-
-    def scores(self, crops: np.ndarray, parts: list[str]) -> np.ndarray:
-        """(N, n_parts) within-family probabilities for crops (N, crop, crop, 3) uint8 of ``parts``."""
-        return self.read(crops, parts)[0]
 
     def read(self, crops: np.ndarray, parts: list[str]) -> tuple[np.ndarray, np.ndarray]:
         """(identity (N, n_parts) within-family probabilities, state (N,) belief that the part is in
@@ -203,7 +202,6 @@ class SlotIdentityClassifier:
         n_parts = len(self.model.parts)
         if len(crops) == 0:
             return np.zeros((0, n_parts)), np.zeros(0)
-        torch.set_num_threads(self.config.threads)
         x = torch.from_numpy(np.ascontiguousarray(crops)).permute(0, 3, 1, 2).float() / 255.0
         with torch.inference_mode():
             out = self._net(x).double().numpy()
