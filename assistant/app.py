@@ -202,6 +202,9 @@ async def _receive_loop(ws: WebSocket, sess: Session, config: ServiceConfig) -> 
             await sess.on_text(text)
         elif data is not None:
             await sess.on_binary(data)
+        # A receive whose message is already buffered returns without suspending: a flooding client
+        # would hold the loop and starve every other session and /metrics. Yield once per message.
+        await asyncio.sleep(0)
         if sess.errors > limits.max_errors_per_session:
             await sess.fatal("too_many_errors", f"more than {limits.max_errors_per_session} bad messages")
             with contextlib.suppress(Exception):

@@ -52,6 +52,13 @@ class LimitsConfig(_Section):
     max_errors_per_session: int = Field(default=1000, gt=0)  # a client spamming errors is closed
     audio_queue_seconds: float = Field(default=20.0, gt=0)  # STT backlog kept before dropping oldest
     outbox_events: int = Field(default=1024, gt=0)  # events waiting for a slow reader before dropping oldest
+    # Keepalive: a client that answers no ping within ping_timeout_s of one sent every ping_interval_s
+    # is gone (glasses out of range) and its session is closed, its trace finished.
+    ping_interval_s: float = Field(default=20.0, gt=0)
+    ping_timeout_s: float = Field(default=20.0, gt=0)
+    # Kernel send buffer of each connection; None: the kernel's autotuning, which lets a stalled
+    # client hold megabytes of events in kernel memory before the outbox starts dropping.
+    socket_send_buffer_bytes: int | None = Field(default=None, ge=4096)
 
 
 class SpeechSettings(_Section):

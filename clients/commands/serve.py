@@ -112,7 +112,7 @@ def serve(
         level=getattr(logging, log_level.upper(), logging.WARNING),
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    sock = _listen(cfg.host, cfg.port)
+    sock = _listen(cfg.host, cfg.port, cfg.limits.socket_send_buffer_bytes)
     try:
         try:
             services = Services.build(cfg)
@@ -133,7 +133,8 @@ def serve(
                     app,
                     log_level=log_level,
                     ws_max_size=cfg.limits.hard_max_message_bytes + 1024,
-                    ws_ping_interval=20.0,
+                    ws_ping_interval=cfg.limits.ping_interval_s,
+                    ws_ping_timeout=cfg.limits.ping_timeout_s,
                     # Frames are JPEG and audio is PCM: deflate buys nothing on them and costs both
                     # ends CPU that perception and speech need (profiled under an 8-session soak).
                     ws_per_message_deflate=False,
@@ -151,7 +152,7 @@ def serve(
         sock.close()
 
 
-def _listen(host: str, port: int) -> socket.socket:
+def _listen(host: str, port: int, send_buffer: int | None = None) -> socket.socket:
     """The bound, listening socket uvicorn will serve on; a clear error when that is impossible."""
     try:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
@@ -160,6 +161,8 @@ def _listen(host: str, port: int) -> socket.socket:
     family, kind, proto, _, address = infos[0]
     sock = socket.socket(family, kind, proto)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    if send_buffer is not None:  # accepted connections inherit it (and lose the kernel's autotuning)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, send_buffer)
     try:
         sock.bind(address)
         sock.listen(128)

@@ -141,3 +141,34 @@ def test_serve_declines_websocket_compression_for_jpeg_and_pcm(tmp_path: Path) -
         url = _field(lines, "websocket")
         header, extensions = asyncio.run(negotiated(url))
     assert header is None and extensions == []
+
+
+def test_listening_socket_carries_the_configured_send_buffer() -> None:
+    import socket
+
+    from clients.commands.serve import _listen
+
+    default = _listen("127.0.0.1", 0)
+    capped = _listen("127.0.0.1", 0, send_buffer=32768)
+    try:
+        got = capped.getsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF)
+        assert 32768 <= got <= 2 * 32768  # Linux doubles it for its bookkeeping
+        client = socket.create_connection(capped.getsockname())
+        accepted, _ = capped.accept()  # what uvicorn serves a connection on inherits it
+        assert accepted.getsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF) == got
+        accepted.close()
+        client.close()
+        assert default.getsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF) != got
+    finally:
+        default.close()
+        capped.close()
+
+
+def test_limits_reject_a_send_buffer_below_a_page() -> None:
+    from pydantic import ValidationError
+
+    from assistant.config import LimitsConfig
+
+    with pytest.raises(ValidationError):
+        LimitsConfig(socket_send_buffer_bytes=100)
+    assert LimitsConfig().socket_send_buffer_bytes is None and LimitsConfig().ping_interval_s == 20.0

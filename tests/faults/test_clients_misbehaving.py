@@ -6,9 +6,11 @@ the service must stay healthy and forget the broken session (its trace closed, c
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import socket
 import struct
+import time
 import wave
 from collections.abc import Iterator
 from pathlib import Path
@@ -26,14 +28,17 @@ from tests.helpers.service import recv_until, send_json
 
 AUDIO = Path(__file__).resolve().parents[2] / "clients" / "sim" / "audio"
 _OUTBOX = 64  # a small outbox, so the never-reading client fills it quickly
-_QUESTIONS = 4000
+_QUESTIONS = 1500  # sent once the outbox is full
 
 
 @pytest.fixture(scope="module")
 def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServiceProcess]:
     folder = tmp_path_factory.mktemp("clients")
     config = folder / "service.json"
-    config.write_text(f'{{"limits": {{"outbox_events": {_OUTBOX}}}}}')
+    # keepalive slower than the flood (the never-reader answers no ping, and closing it is not the
+    # point) and a small kernel send buffer, so the outbox fills after hundreds of events, not 8000
+    limits = {"outbox_events": _OUTBOX, "ping_interval_s": 600, "socket_send_buffer_bytes": 32768}
+    config.write_text(json.dumps({"limits": limits}))
     svc = ServiceProcess(
         shipped_task("gearbox"),
         folder / "traces",
@@ -56,11 +61,15 @@ def _sessions(svc: ServiceProcess) -> set[str]:
     return {s["session"] for s in body["sessions"]}
 
 
-async def _ask(ws) -> str:
+async def _ask_events(ws) -> list:
     await send_json(ws, type="text.query", text="what is the next step")
     events = await recv_until(ws, lambda e: e.type == "response")
     assert not any(e.type == "error" for e in events)
-    return events[-1].text
+    return events
+
+
+async def _ask(ws) -> str:
+    return (await _ask_events(ws))[-1].text
 
 
 def _masked_binary_header(length: int, mask: bytes = b"\x01\x02\x03\x04") -> bytes:
@@ -113,49 +122,74 @@ def test_socket_dropped_mid_frame(service: ServiceProcess) -> None:
     _abandoned(service, sid, service.trace_dir, trace)
 
 
-def _rss_kib(pid: int) -> int:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1])
-    raise AssertionError("no VmRSS")
-
-
 def _dropped(svc: ServiceProcess) -> float:
-    try:
-        text = httpx.get(f"{svc.http_url}/metrics", timeout=30).text
-    except httpx.TimeoutException:  # the service is busy with the flood: not yet
-        return 0.0
+    text = httpx.get(f"{svc.http_url}/metrics", timeout=30).text
     for line in text.splitlines():
         if line.startswith("inspect_events_dropped_total "):
             return float(line.split()[1])
     raise AssertionError("no inspect_events_dropped_total metric")
 
 
-def test_a_client_that_never_reads_is_bounded(service: ServiceProcess) -> None:
-    """Thousands of questions, no reads: the server drops the oldest waiting events, not memory."""
+def _outbox(svc: ServiceProcess, sid: str) -> dict[str, int]:
+    body = httpx.get(f"{svc.http_url}/v1/sessions/{sid}", timeout=30).json()
+    return {k: body[f"events_{k}"] for k in ("sent", "queued", "dropped")}
 
-    async def scenario() -> tuple[int, int, str]:
+
+async def _answered(svc: ServiceProcess, sid: str, events: int, timeout: float = 120) -> dict[str, int]:
+    """The session's outbox once it has created ``events`` events: the service has worked through
+    the questions sent. Polled off the loop, so open sessions keep answering the service's pings."""
+    deadline = time.monotonic() + timeout
+    while True:
+        state = await asyncio.to_thread(_outbox, svc, sid)
+        if state["sent"] >= events or time.monotonic() > deadline:
+            return state
+        await asyncio.sleep(0.2)
+
+
+async def _flood(ws, questions: int) -> None:
+    for _ in range(questions):
+        await ws.send('{"type": "text.query", "text": "what is the next step"}')
+
+
+def test_a_client_that_never_reads_is_bounded(service: ServiceProcess) -> None:
+    """A flood of questions, no reads: the server drops the oldest waiting events, not memory.
+
+    Once the never-reader's socket buffers (the service's kernel send buffer capped by its config)
+    and its outbox are full, every further event must displace one waiting event: the session's and the service's
+    drop counters rise by exactly the events produced and the outbox holds its bound. The server's RSS
+    is not asserted: over these 3000 events (~1 MiB of JSON) it moves by as much for other reasons
+    (the trace's chunk index, allocator arenas), so only the outbox's own accounting is exact."""
+
+    async def scenario() -> tuple[int, dict[str, int], float, str]:
         assert service.proc is not None
         async with connect(service.ws_url) as other:
             await recv_until(other, lambda e: e.type == "session.created")
-            await _ask(other)
-            dropped_before = _dropped(service)
-            # a reader that never reads: a tiny receive buffer and no read loop
+            events = await _ask_events(other)
+            per_question = len(events)  # the events one question produces
+            # a reader that never reads: a tiny receive buffer, no read loop, no pings of its own
             sock = socket.socket()
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
             sock.connect(("127.0.0.1", service.port))
-            ws = await connect(service.ws_url, sock=sock, max_queue=1)
+            ws = await connect(service.ws_url, sock=sock, max_queue=1, ping_interval=None)
+            sid = (await recv_until(ws, lambda e: e.type == "session.created"))[-1].session
             ws.transport.pause_reading()
-            rss_start = _rss_kib(service.proc.pid)
-            for _ in range(_QUESTIONS):
-                await ws.send('{"type": "text.query", "text": "what is the next step"}')
-            assert wait_for(lambda: _dropped(service) > dropped_before, timeout=120, poll=0.5)
+            state = await asyncio.to_thread(_outbox, service, sid)
+            deadline = time.monotonic() + 240
+            while state["dropped"] == 0:  # fill every buffer, at the pace the service answers
+                assert time.monotonic() < deadline, f"nothing dropped after {state['sent']} events"
+                await _flood(ws, 100)
+                state = await _answered(service, sid, state["sent"] + 100 * per_question)
+            full, metric_full = state, await asyncio.to_thread(_dropped, service)
+            await _flood(ws, _QUESTIONS)
+            produced = per_question * _QUESTIONS
+            after = await _answered(service, sid, full["sent"] + produced, timeout=240)
+            metric = await asyncio.to_thread(_dropped, service) - metric_full
             answer = await _ask(other)  # the well-behaved session is unaffected
-            growth = _rss_kib(service.proc.pid) - rss_start
             ws.transport.abort()
-            return growth, int(_dropped(service) - dropped_before), answer
+            delta = {k: after[k] - full[k] for k in ("sent", "dropped")} | {"queued": after["queued"]}
+            return produced, delta, metric, answer
 
-    growth_kib, dropped, answer = asyncio.run(scenario())
-    assert answer and dropped > 0
-    # every question gets an intent and a response (~2 KiB together): all kept would be ~8 MiB
-    assert growth_kib < 4 * 1024, f"server RSS grew {growth_kib} KiB"
+    produced, delta, metric, answer = asyncio.run(scenario())
+    assert answer
+    assert delta["sent"] == produced and delta["queued"] == _OUTBOX
+    assert delta["dropped"] == produced and metric == produced, (produced, delta, metric)
