@@ -25,9 +25,11 @@ family likewise. Then, with conf the detector confidence:
 A role whose cue is unobserved gets score 0 and support 0.5 (no evidence either way).
 
 Slot state (``Detection.slot_state``, read from a crop of the frame by ``slot_identity.py``): the
-relation roles' support is capped by the belief that the part is in the state its claims assert, so
-a gear sitting high on its shaft, whose box lies inside the housing's like an inserted one's, does
-not support "inserted"; a part far from its target is not capped (its relation cues already count
+relation roles' support is held back by the belief that the part is in the state its claims assert,
+so a gear sitting high on its shaft, whose box lies inside the housing's like an inserted one's, does
+not support "inserted". A trusted belief (>= ``STATE_TRUSTED``) caps the support; a lower one only
+withholds it (the role is unobserved unless the boxes themselves speak against the claim): the crop
+can stop a false "done" but never makes a contradiction of its own. A part far from its target is not capped (its relation cues already count
 only as much as it is the claim's part), nor one whose target carries a later part (a seated lid over
 the gears: the crop of a gear under it cannot show how the gear sits, and read it as not inserted).
 
@@ -40,7 +42,12 @@ seated on it, and a confident reading of the one on the table stood for the seat
 was not enough either: a corner of the table cover's box touched the housing's).
 When even that detection is far from the target (near < ``FAR_NEAR``) it is not in the slot: its
 identity says nothing about the slot (identity roles unobserved), and its relation cues count only
-as much as it is the claim's own part (score x the part's share of the family probability).
+as much as it is the claim's own part (score x the part's share of the family probability). Near the
+target, once a crop has read it (``slot_identity.py``: an identity worth acting on), they count as
+much as it is the claim's part *or* in the slot (score x max(share, support)): a look-alike lying
+beside the housing, read as the other twin, says nothing about a gear hidden in the slot, while the
+claim's own part beside it is observed out of its slot. The detector's own shares are too unsure
+for that (replayed, it lost agreement and changed no false assertion).
 
 Absence (``absence`` given, claims with a target): a target seen (confidence >=
 ``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family
@@ -293,16 +300,20 @@ def claim_role_evidence(
                 score=_clip(conf * abs(own - twin)), support=_clip(0.5 + 0.5 * (own - twin))
             )
         elif target is None and cue != "presence" and at_origin is not None:
-            roles[role] = RoleEvidence(score=_clip(conf), support=_clip(_capped(at_origin, state, far)))
+            roles[role] = _state_capped(_clip(conf), at_origin, state, far)
         elif cue == "presence" or target is None:
             roles[role] = RoleEvidence(score=_clip(conf), support=_clip(slot.confidence))
         elif tgt is None or rel is None:
             roles[role] = _UNOBSERVED
         else:
-            score = _clip(min(conf, tgt.confidence) * (own if far else 1.0))
             belief = rel["gap"] if cue == "gap" else rel[cue]
             support = 1.0 - belief if cue == "gap" else belief
-            roles[role] = RoleEvidence(score=score, support=_clip(_capped(support, state, far)))
+            # far from the target, or near it but neither the claim's part nor in the slot (a
+            # look-alike beside the housing, told apart by its crop): its relation cues count as much
+            # as they concern the slot
+            weight = own if far else (max(own, support) if slot.slot_state is not None else 1.0)
+            score = _clip(min(conf, tgt.confidence) * weight)
+            roles[role] = _state_capped(score, support, state, far)
     return ClaimEvidence(roles=roles)
 
 
@@ -325,10 +336,18 @@ def _pooled_state(slot: Detection, family_dets: list[Detection]) -> float | None
     return sum(d.confidence * d.slot_state for d in same) / weight
 
 
-def _capped(support: float, state: float | None, far: bool) -> float:
-    """A relation role's support, capped by the slot's state belief when a crop was read
+STATE_TRUSTED = 0.8  # a crop's state belief at least this high lets the boxes' support through
+
+
+def _state_capped(score: float, support: float, state: float | None, far: bool) -> RoleEvidence:
+    """A relation role, held back by the slot's state belief when a crop was read
     (``Detection.slot_state``, pooled over the part's boxes): boxes cannot see a part sitting high
-    in its slot, the crop can."""
+    in its slot, the crop can. Below ``STATE_TRUSTED`` the crop only *withholds* support - a role
+    whose boxes say yes becomes unobserved, one whose boxes say no keeps the boxes' evidence - and
+    never makes a contradiction of its own: crops of views it was not trained on (the front edge of
+    a gear under the lid, read "not inserted" at 0.01) had told operators a placed gear was not."""
     if state is None or far:
-        return support
-    return min(support, state)
+        return RoleEvidence(score=score, support=_clip(support))
+    if state >= STATE_TRUSTED:
+        return RoleEvidence(score=score, support=_clip(min(support, state)))
+    return RoleEvidence(score=score, support=_clip(support)) if support <= 0.5 else _UNOBSERVED

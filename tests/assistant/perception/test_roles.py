@@ -172,22 +172,51 @@ def test_a_claim_without_a_target_reads_the_workpiece_origin_when_the_camera_is_
     assert both.roles["containment"].support == 1.0
 
 
-def test_a_slot_state_read_from_the_crop_caps_the_relation_roles_not_the_identity() -> None:
+def test_a_slot_state_read_from_the_crop_withholds_the_relation_roles_not_the_identity() -> None:
     inside = (150, 110, 200, 140)
     seated = _gear("large_gear_t3", inside, 0.9)
     high = seated.model_copy(update={"slot_state": 0.1})  # the crop sees it sitting high on its shaft
     sure = seated.model_copy(update={"slot_state": 0.95})
     base = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, seated], slot_near_target=True)
-    capped = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, high], slot_near_target=True)
+    held = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, high], slot_near_target=True)
     kept = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, sure], slot_near_target=True)
     assert base.roles["insertion"].support > 0.9
-    for role, ev in capped.roles.items():
+    for role, ev in held.roles.items():
         if KB.role_cues[role] in ("identity", "identity_margin"):
             assert ev == base.roles[role]  # who is in the slot: not the state's business
-        else:
-            assert ev.support == pytest.approx(min(base.roles[role].support, 0.1))
-            assert ev.score == base.roles[role].score  # as observed as before: now against the claim
+        else:  # the boxes say yes, the crop doubts it: no support, and no contradiction either
+            assert ev.score == 0.0 and ev.support == 0.5
     assert kept.roles["insertion"].support == pytest.approx(min(base.roles["insertion"].support, 0.95))
+
+
+def test_a_doubting_crop_keeps_what_the_boxes_say_against_the_claim() -> None:
+    beside = (225, 110, 275, 140)  # just right of the housing, not in it
+    gear = _gear("large_gear_t3", beside, 0.9).model_copy(update={"slot_state": 0.1})
+    plain = _gear("large_gear_t3", beside, 0.9)
+    ev = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, gear], slot_near_target=True)
+    base = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, plain], slot_near_target=True)
+    assert base.roles["containment"].support < 0.5 and base.roles["containment"].score > 0.5
+    kept = ev.roles["containment"]  # observed against the claim, as the boxes read it
+    assert kept.support == base.roles["containment"].support and kept.score > 0.5
+
+
+def test_a_look_alike_beside_the_target_says_nothing_about_the_slot() -> None:
+    beside = (225, 110, 275, 140)  # near the housing, not in it
+    read = {"slot_state": 0.1}  # a crop read them (and, beside the slot, doubts they are inserted)
+    twin = _gear("large_gear_t7", beside, 0.02, conf=0.9).model_copy(update=read)  # the other gear
+    own = _gear("large_gear_t3", beside, 0.98, conf=0.9).model_copy(update=read)  # the claim's own
+    ev_twin = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, twin], slot_near_target=True)
+    ev_own = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, own], slot_near_target=True)
+    assert ev_twin.roles["containment"].score < 0.1  # the claim's gear may be hidden in the slot
+    assert ev_own.roles["containment"].score > 0.5  # the claim's gear is out of its slot: observed
+    assert ev_own.roles["containment"].support < 0.5
+    unread = claim_role_evidence(
+        KB,
+        "large_gear_inserted",
+        [HOUSING, twin.model_copy(update={"slot_state": None})],
+        slot_near_target=True,
+    )
+    assert unread.roles["containment"].score > 0.5  # the detector's shares alone: read as before
 
 
 def test_a_base_part_read_at_the_origin_is_the_one_whose_crop_looks_placed() -> None:
@@ -209,12 +238,13 @@ def test_a_base_part_read_at_the_origin_is_the_one_whose_crop_looks_placed() -> 
     alone = claim_role_evidence(
         KB, "housing_placed", [lid_read_as_base], slot_near_target=True, anchor=anchor
     )
-    assert all(alone.roles[r].support < 0.1 for r in relation)  # the only candidate does not look placed
+    # the only candidate does not look placed: nothing says the base is placed
+    assert all(alone.roles[r].score == 0.0 and alone.roles[r].support == 0.5 for r in relation)
 
 
 def test_two_boxes_on_one_part_pool_their_state_readings_by_confidence() -> None:
     inside = (150, 110, 200, 140)
-    one = _gear("large_gear_t3", inside, 0.9, conf=0.67).model_copy(update={"slot_state": 0.3})
+    one = _gear("large_gear_t3", inside, 0.9, conf=0.67).model_copy(update={"slot_state": 0.7})
     other = _gear("large_gear_t3", (151, 111, 201, 141), 0.9, conf=0.66).model_copy(
         update={"slot_state": 0.98}
     )
@@ -222,8 +252,8 @@ def test_two_boxes_on_one_part_pool_their_state_readings_by_confidence() -> None
     ev = claim_role_evidence(
         KB, "large_gear_inserted", [HOUSING, one, other, elsewhere], slot_near_target=True
     )
-    pooled = (0.67 * 0.3 + 0.66 * 0.98) / (0.67 + 0.66)  # the far look-alike does not count
-    assert ev.roles["insertion"].support == pytest.approx(pooled)  # above 0.5: the cap is the belief
+    pooled = (0.67 * 0.7 + 0.66 * 0.98) / (0.67 + 0.66)  # the far look-alike does not count
+    assert ev.roles["insertion"].support == pytest.approx(pooled)  # trusted (>= 0.8): the cap is the belief
 
 
 def test_a_part_under_a_later_part_keeps_its_box_reading() -> None:
@@ -236,4 +266,5 @@ def test_a_part_under_a_later_part_keeps_its_box_reading() -> None:
     under = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, gear, lid], slot_near_target=True)
     assert under.roles["insertion"].support > 0.9  # not capped: the lid hides how the gear sits
     near = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, gear, beside], slot_near_target=True)
-    assert near.roles["insertion"].support == pytest.approx(0.02)  # a lid beside it hides nothing
+    # a lid beside it hides nothing: the crop's doubt withholds the boxes' support
+    assert near.roles["insertion"].score == 0.0 and near.roles["insertion"].support == 0.5
