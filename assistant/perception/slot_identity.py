@@ -16,7 +16,8 @@ state its claims assert (an inserted gear, not one sitting high on its shaft; a 
 resting on the rim with a gap). Image-plane boxes cannot tell those apart - the raised gear's box
 lies inside the housing's just as the inserted one's - so once the identity is trusted, a raised gear
 of the right type read as inserted. ``Detection.slot_state`` carries the belief; ``roles.py`` caps
-the support of the claim's relation roles by it.
+the support of the claim's relation roles by it when it is trusted and withholds that support when
+it is not (it never contradicts a claim on its own).
 
 The network, its part list and families, crop size and margin ship together in one file
 (``weights/slot_identity.pt``; trained by ``inspect-assist detector identity train``,
