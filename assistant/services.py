@@ -98,7 +98,7 @@ class Services:
         preset = config.reasoning_preset
         if preset not in ("live", "robot_evaluation"):
             raise ServiceStartupError(f"unknown reasoning preset {preset!r} (live | robot_evaluation)")
-        reasoning = ReasoningConfig.live() if preset == "live" else ReasoningConfig.robot_evaluation()
+        reasoning = _reasoning_config(config)
         svc = cls(
             config=config,
             kb=kb,
@@ -258,3 +258,12 @@ class Services:
             verify_image, self.kb, self.analyzer, self.verify_config, request
         )
         return future.result(timeout=self.verify_timeout_s)
+
+
+def _reasoning_config(config: ServiceConfig) -> ReasoningConfig:
+    """The sessions' reasoning point: the preset, with the crops' own live point when they run."""
+    if config.reasoning_preset == "robot_evaluation":
+        return ReasoningConfig.robot_evaluation()
+    if config.vision.enabled and config.vision.slot_identity:
+        return ReasoningConfig.live_with_slot_identity()
+    return ReasoningConfig.live()

@@ -38,6 +38,7 @@ from assistant.perception import (
     PerceptionConfig,
     PerceptionError,
     PerceptionPipeline,
+    TrackerConfig,
     int8_graph_path,
     int8_graph_problem,
 )
@@ -46,6 +47,8 @@ from kb import TaskKB
 from protocols import CameraGeometry, CameraIntrinsics, Detection, Evidence, Pose, ProtocolError
 
 __all__ = ["FrameAnalyzer", "FrameRequest", "batch_size_for", "decode_jpeg", "resolve_precision"]
+
+SLOT_IDENTITY_KEEP = 0.8  # identity kept along tracks with the crops (replayed operating point, README)
 
 log = logging.getLogger(__name__)
 
@@ -160,7 +163,9 @@ class FrameAnalyzer:
         crops: Path | Literal[False] | None = False
         if settings.slot_identity:
             crops = Path(settings.slot_identity_weights) if settings.slot_identity_weights else None
-        config = PerceptionConfig(weights=weights, detector=det_cfg, slot_identity=crops)
+        # with the crops, identity is kept along tracks (ReasoningConfig.live_with_slot_identity)
+        tracker = TrackerConfig(identity_keep=SLOT_IDENTITY_KEEP) if crops is not False else TrackerConfig()
+        config = PerceptionConfig(weights=weights, detector=det_cfg, slot_identity=crops, tracker=tracker)
         try:
             detector = Detector(config.weights, det_cfg)
         except PerceptionError as exc:

@@ -200,5 +200,18 @@ class ReasoningConfig(_Config):
         )
 
     @classmethod
+    def live_with_slot_identity(cls) -> Self:
+        """The live point for a service reading look-alikes from crops (``vision.slot_identity``):
+        support is shown after 6 frames, not 3. With the crops a look-alike's identity is certain
+        enough to support a claim, so a wrong twin misread for a moment in the slot did (random_503
+        of the simulated cell: false support 0.155 for 3 s); held 6 frames, with identity kept along
+        tracks (``TrackerConfig.identity_keep`` 0.8, set with it by ``assistant.vision``), it did
+        not, on any of the replayed seed sets (README, slot identity)."""
+        live = cls.live()
+        return live.model_copy(
+            update={"hysteresis": live.hysteresis.model_copy(update={"support_frames": 6})}
+        )
+
+    @classmethod
     def robot_evaluation(cls) -> Self:
         return cls(verifier=VerifierConfig.robot_evaluation())

@@ -152,3 +152,22 @@ def test_the_slot_identity_classifier_is_shared_by_sessions_and_a_bad_file_fails
     with pytest.raises(RuntimeError, match="cannot load the slot-identity classifier") as err:
         FrameAnalyzer.build(kb, VisionSettings(slot_identity=True, slot_identity_weights=str(bad)))
     assert "\n" not in str(err.value)
+
+
+def test_the_crops_bring_their_own_operating_point() -> None:
+    from assistant.config import ServiceConfig
+    from assistant.reasoning import ReasoningConfig
+    from assistant.services import _reasoning_config
+
+    kb = load_kb(shipped_task("gearbox"))
+    on = FrameAnalyzer.build(kb, VisionSettings(slot_identity=True))
+    off = FrameAnalyzer.build(kb, VisionSettings())
+    assert on.config.tracker.identity_keep == 0.8 and off.config.tracker.identity_keep == 0.0
+    crops = _reasoning_config(ServiceConfig(vision=VisionSettings(slot_identity=True)))
+    assert crops == ReasoningConfig.live_with_slot_identity() and crops.hysteresis.support_frames == 6
+    assert crops.verifier == ReasoningConfig.live().verifier  # only the hysteresis differs
+    assert _reasoning_config(ServiceConfig()).hysteresis.support_frames == 3
+    no_vision = ServiceConfig(vision=VisionSettings(enabled=False, slot_identity=True))
+    assert _reasoning_config(no_vision) == ReasoningConfig.live()
+    robot = ServiceConfig(reasoning_preset="robot_evaluation", vision=VisionSettings(slot_identity=True))
+    assert _reasoning_config(robot) == ReasoningConfig.robot_evaluation()
