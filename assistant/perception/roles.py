@@ -115,6 +115,20 @@ def _best(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
     return max(cands, key=lambda d: d.confidence) if cands else None
 
 
+def _target(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
+    """The target's detection: the most confident of its family, weighed by its crop's belief that
+    it is in its own asserted state when a crop was read (``slot_state``): a look-alike housing
+    lying on the table, read at 0.56 against the fixture's 0.52, had become the target a gear in
+    the fixture's housing was measured against ("it looks like gear on the wrong shaft")."""
+    allowed = set(labels)
+    cands = [d for d in dets if d.label in allowed]
+
+    def placed(d: Detection) -> float:
+        return d.confidence * (1.0 if d.slot_state is None else d.slot_state)
+
+    return max(cands, key=placed) if cands else None
+
+
 def _slot(
     dets: list[Detection],
     family: list[str],
@@ -210,7 +224,7 @@ def claim_slot(
     target - and the target's best detection (None for a claim without a target or not seen)."""
     entities = kb.claim(claim_id).entities
     part, target = entities.get("part"), entities.get("target")
-    tgt = _best(detections, part_family(kb, target)) if target else None
+    tgt = _target(detections, part_family(kb, target)) if target else None
     if part is None:
         return None, tgt
     slot = _slot(detections, part_family(kb, part), tgt)
@@ -227,7 +241,7 @@ def slot_occupied(kb: TaskKB, claim_id: str, boxes: Iterable[Detection | TrackSt
     if part is None or target is None:
         return None
     boxes = list(boxes)
-    tgt = _best([b for b in boxes if isinstance(b, Detection)], part_family(kb, target))
+    tgt = _target([b for b in boxes if isinstance(b, Detection)], part_family(kb, target))
     if tgt is None:
         return None
     family = set(part_family(kb, part))
@@ -253,7 +267,7 @@ def claim_role_evidence(
     if part is None:
         return ClaimEvidence(roles={r: _UNOBSERVED for r in claim.roles()})
     family = part_family(kb, part)
-    tgt = _best(detections, part_family(kb, target)) if target else None
+    tgt = _target(detections, part_family(kb, target)) if target else None
     origin = anchor if target is None else None  # the workpiece origin places only claims without a target
     slot = _slot(detections, family, tgt, origin) if slot_near_target else _best(detections, family)
     rel = relation_scores(slot.box, tgt.box) if slot is not None and tgt is not None else None

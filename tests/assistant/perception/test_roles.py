@@ -268,3 +268,16 @@ def test_a_part_under_a_later_part_keeps_its_box_reading() -> None:
     near = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, gear, beside], slot_near_target=True)
     # a lid beside it hides nothing: the crop's doubt withholds the boxes' support
     assert near.roles["insertion"].score == 0.0 and near.roles["insertion"].support == 0.5
+
+
+def test_the_target_is_the_one_whose_crop_looks_placed() -> None:
+    fixture = HOUSING.model_copy(update={"confidence": 0.52, "slot_state": 1.0})
+    on_table = Detection(
+        label="housing_t6", class_id=1, box=(400, 20, 520, 90), confidence=0.56, slot_state=0.04
+    )
+    gear = _gear("large_gear_t3", (150, 110, 200, 140), 0.95).model_copy(update={"slot_state": 0.95})
+    ev = claim_role_evidence(KB, "large_gear_inserted", [on_table, fixture, gear], slot_near_target=True)
+    assert ev.roles["insertion"].support > 0.9  # measured against the fixture's housing
+    unread = [d.model_copy(update={"slot_state": None}) for d in (on_table, fixture, gear)]
+    plain = claim_role_evidence(KB, "large_gear_inserted", unread, slot_near_target=True)
+    assert plain.roles["insertion"].support < 0.1  # without crops the confident twin is the target
