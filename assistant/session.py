@@ -317,7 +317,7 @@ class Session:
             "current_step": snap.current_step,
             "frames_received": self.ingest.frames_received,
             "frames_dropped": self.vision.frames_dropped if self.vision is not None else 0,
-            "events_sent": self.outbox.seq,
+            "events_created": self.outbox.seq,
             "events_queued": self.outbox.queued,
             "events_dropped": self.outbox.dropped,
             "trace": self.trace.path.name if self.trace else None,

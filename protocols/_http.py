@@ -37,7 +37,7 @@ class SessionSummary(Strict):
     frames_received: NonNegInt = 0
     frames_dropped: NonNegInt = 0
     # the session's server events: created (the next seq), waiting for the socket, dropped unread
-    events_sent: NonNegInt = 0
+    events_created: NonNegInt = 0
     events_queued: NonNegInt = 0
     events_dropped: NonNegInt = 0
     trace: str | None = None  # file name of the session's MCAP trace

@@ -29,9 +29,10 @@ relation roles' support is held back by the belief that the part is in the state
 so a gear sitting high on its shaft, whose box lies inside the housing's like an inserted one's, does
 not support "inserted". A trusted belief (>= ``STATE_TRUSTED``) caps the support; a lower one only
 withholds it (the role is unobserved unless the boxes themselves speak against the claim): the crop
-can stop a false "done" but never makes a contradiction of its own. A part far from its target is not capped (its relation cues already count
-only as much as it is the claim's part), nor one whose target carries a later part (a seated lid over
-the gears: the crop of a gear under it cannot show how the gear sits, and read it as not inserted).
+can stop a false "done" but never makes a contradiction of its own. A part far from its target is
+not capped (its relation cues already count only as much as it is the claim's part), nor one whose
+target carries a later part (a seated lid over the gears: the crop of a gear under it cannot show
+how the gear sits, and read it as not inserted).
 
 Slot choice near the target (``slot_near_target=True``; a look-alike lying on the table must not
 stand for the part in the slot): the slot is the family detection with the highest

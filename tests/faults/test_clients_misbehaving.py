@@ -132,7 +132,7 @@ def _dropped(svc: ServiceProcess) -> float:
 
 def _outbox(svc: ServiceProcess, sid: str) -> dict[str, int]:
     body = httpx.get(f"{svc.http_url}/v1/sessions/{sid}", timeout=30).json()
-    return {k: body[f"events_{k}"] for k in ("sent", "queued", "dropped")}
+    return {k: body[f"events_{k}"] for k in ("created", "queued", "dropped")}
 
 
 async def _answered(svc: ServiceProcess, sid: str, events: int, timeout: float = 120) -> dict[str, int]:
@@ -141,7 +141,7 @@ async def _answered(svc: ServiceProcess, sid: str, events: int, timeout: float =
     deadline = time.monotonic() + timeout
     while True:
         state = await asyncio.to_thread(_outbox, svc, sid)
-        if state["sent"] >= events or time.monotonic() > deadline:
+        if state["created"] >= events or time.monotonic() > deadline:
             return state
         await asyncio.sleep(0.2)
 
@@ -176,20 +176,20 @@ def test_a_client_that_never_reads_is_bounded(service: ServiceProcess) -> None:
             state = await asyncio.to_thread(_outbox, service, sid)
             deadline = time.monotonic() + 240
             while state["dropped"] == 0:  # fill every buffer, at the pace the service answers
-                assert time.monotonic() < deadline, f"nothing dropped after {state['sent']} events"
+                assert time.monotonic() < deadline, f"nothing dropped after {state['created']} events"
                 await _flood(ws, 100)
-                state = await _answered(service, sid, state["sent"] + 100 * per_question)
+                state = await _answered(service, sid, state["created"] + 100 * per_question)
             full, metric_full = state, await asyncio.to_thread(_dropped, service)
             await _flood(ws, _QUESTIONS)
             produced = per_question * _QUESTIONS
-            after = await _answered(service, sid, full["sent"] + produced, timeout=240)
+            after = await _answered(service, sid, full["created"] + produced, timeout=240)
             metric = await asyncio.to_thread(_dropped, service) - metric_full
             answer = await _ask(other)  # the well-behaved session is unaffected
             ws.transport.abort()
-            delta = {k: after[k] - full[k] for k in ("sent", "dropped")} | {"queued": after["queued"]}
+            delta = {k: after[k] - full[k] for k in ("created", "dropped")} | {"queued": after["queued"]}
             return produced, delta, metric, answer
 
     produced, delta, metric, answer = asyncio.run(scenario())
     assert answer
-    assert delta["sent"] == produced and delta["queued"] == _OUTBOX
+    assert delta["created"] == produced and delta["queued"] == _OUTBOX
     assert delta["dropped"] == produced and metric == produced, (produced, delta, metric)
