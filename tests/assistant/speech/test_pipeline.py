@@ -232,6 +232,15 @@ class InstantSTT:
         return Transcript("ok", audio.size / RATE, 1.0, "window", -0.1, 0.0)
 
 
+def feed_paced(pipeline: SpeechPipeline, audio: np.ndarray, t0_ns: int = T0_NS) -> None:
+    """``feed_stream``, waiting after each chunk until the pipeline is idle: every decode it schedules
+    runs before the next audio arrives, as with live audio on an idle machine (fed at full speed, a
+    newer partial replaces one the worker thread has not started yet, however loaded the machine)."""
+    for i in range(0, audio.size, CHUNK):
+        pipeline.feed(audio[i : i + CHUNK].tobytes(), t0_ns + round(i * NS_PER_SAMPLE))
+        assert pipeline.wait_idle(10)
+
+
 def test_partials_yield_to_other_sessions_decodes_in_the_shared_pool() -> None:
     audio, truths = stream(["q_where_small_gear"], gap_s=0.8)
     config = PipelineConfig(partial_interval_ms=100, speculative_final=False)
@@ -244,11 +253,9 @@ def test_partials_yield_to_other_sessions_decodes_in_the_shared_pool() -> None:
         if case == "busy pool":
             with load.decoding():  # another session's final is being decoded meanwhile
                 assert not load.admits_partial and load.running == 1
-                feed_stream(pipeline, audio)
-                assert pipeline.wait_idle(10)
+                feed_paced(pipeline, audio)
         else:
-            feed_stream(pipeline, audio)
-            assert pipeline.wait_idle(10)
+            feed_paced(pipeline, audio)
         assert load.running == 0  # every decode was counted in and out
         assert [f.utterance_id for f in of_type(events, TranscriptFinal)] == [1]  # finals never wait
         runs[case] = stt.calls
