@@ -64,7 +64,7 @@ gears under it): then there is no absence cue.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,10 +110,18 @@ def part_family(kb: TaskKB, part_id: str) -> list[str]:
         return [part_id]
 
 
-def _best(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
+def _best(
+    dets: list[Detection], labels: Iterable[str], key: Callable[[Detection], float] | None = None
+) -> Detection | None:
+    """The family detection with the highest ``key`` (default: confidence)."""
     allowed = set(labels)
     cands = [d for d in dets if d.label in allowed]
-    return max(cands, key=lambda d: d.confidence) if cands else None
+    return max(cands, key=key or (lambda d: d.confidence)) if cands else None
+
+
+def _looks_placed(d: Detection) -> float:
+    """The crop's belief that the part is in its asserted state; 1 when no crop was read."""
+    return 1.0 if d.slot_state is None else d.slot_state
 
 
 def _target(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
@@ -121,13 +129,7 @@ def _target(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
     it is in its own asserted state when a crop was read (``slot_state``): a look-alike housing
     lying on the table, read at 0.56 against the fixture's 0.52, had become the target a gear in
     the fixture's housing was measured against ("it looks like gear on the wrong shaft")."""
-    allowed = set(labels)
-    cands = [d for d in dets if d.label in allowed]
-
-    def placed(d: Detection) -> float:
-        return d.confidence * (1.0 if d.slot_state is None else d.slot_state)
-
-    return max(cands, key=placed) if cands else None
+    return _best(dets, labels, key=lambda d: d.confidence * _looks_placed(d))
 
 
 def _slot(
@@ -155,7 +157,7 @@ def _slot(
     elif anchor is not None:
 
         def in_place(d: Detection) -> float:
-            return _holds(d.box, anchor) * (1.0 if d.slot_state is None else d.slot_state)
+            return _holds(d.box, anchor) * _looks_placed(d)
 
     else:
         return max(cands, key=lambda d: d.confidence)
@@ -290,11 +292,12 @@ def claim_role_evidence(
     at_origin = (
         _holds(slot.box, anchor) if slot is not None and target is None and anchor is not None else None
     )
-    state = (
-        _pooled_state(slot, [d for d in detections if d.label in set(family)]) if slot is not None else None
-    )
-    if slot is not None and target is None:
+    if slot is None:
+        state = None
+    elif target is None:
         state = slot.slot_state  # the base at the origin was chosen by its own crop (``_slot``)
+    else:
+        state = _pooled_state(slot, [d for d in detections if d.label in set(family)])
     if state is not None and slot is not None and _under_later_part(kb, claim_id, detections, slot):
         state = None  # a later part over this one hides how it sits
     for role in claim.roles():
