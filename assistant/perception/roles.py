@@ -41,7 +41,9 @@ target and inside the share of its box within the target's. The overlap counts b
 distance alone is loose: a cover lying just beside the housing is about as "near" as the one
 seated on it, and a confident reading of the one on the table stood for the seated one (box contact
 was not enough either: a corner of the table cover's box touched the housing's).
-When even that detection is far from the target (near < ``FAR_NEAR``) it is not in the slot: its
+When even that detection is far from the target (near < ``FAR_NEAR``) or beside it (less than
+``SLOT_OVERLAP`` of its box on the target's) it is not in the slot - the same rule says whether a
+slot is occupied (``slot_occupied``) and which detection a deficit names (``claim_slot``): its
 identity says nothing about the slot (identity roles unobserved), and its relation cues count only
 as much as it is the claim's own part (score x the part's share of the family probability). Near the
 target, once a crop has read it (``slot_identity.py``: an identity worth acting on), they count as
@@ -52,14 +54,22 @@ for that (replayed, it lost agreement and changed no false assertion).
 
 Absence (``absence`` given, claims with a target): a target seen (confidence >=
 ``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family
-near it is evidence that the part is not in its slot - the housing with no cover on it shows the cover is not seated, which the frame
-decides as surely as a cover seen on the table. Unless the caller says the part was near the target
-a moment ago (``Absence.recent``: it may be hidden behind a hand, not gone - occlusion must give
+in its slot is evidence that the part is not there - the housing with no cover on it shows the
+cover is not seated, which the frame decides as surely as a cover seen on the table. Unless the
+caller says the part was in its slot a moment ago (``Absence.recent``: it may be hidden behind a hand, not gone - occlusion must give
 insufficient, never contradicted), the relation roles are observed against the claim: score =
 ``Absence.weight`` x the target's confidence, support 0 (a gap role: the rim shows no seated part).
 Identity roles stay unobserved: nothing in the slot says nothing about who would be in it. A part
-that a later step puts on the same target, seen on it, may hide the slot (a seated cover hides the
-gears under it): then there is no absence cue.
+that a later step puts on the same target, seen near it, may hide the slot (a seated cover hides the
+gears under it): then there is no absence cue. Near is enough here, without the overlap: a cover
+held in front of the housing hides the gears from the camera while its box lies mostly beside the
+housing's (tried with the overlap rule on seeds 500-509: "it does not look like the small gear is
+fully inserted" about an inserted gear).
+
+Why the overlap rule everywhere else (replays with the crops on, ``evaluate live --rescore``): a
+part lying beside its target had counted as in its slot, so it blocked the absence cue and refreshed
+``Absence.recent``; with the rule, observable agreement on tuning seeds 110-119 rose 0.779 -> 0.790,
+on every other replayed set by 0.006-0.032, with false support and false assertions unchanged.
 """
 
 from __future__ import annotations
@@ -87,6 +97,7 @@ __all__ = [
 _UNOBSERVED = RoleEvidence(score=0.0, support=0.5)
 ANCHOR_MARGIN = 0.1  # the part's box grown by this share of its size still holds the workpiece origin
 FAR_NEAR = 0.35  # near-belief below which a detection is not in the target's slot
+SLOT_OVERLAP = 0.25  # share of a detection's box within the target's below which it is beside it, not on it
 # default target confidence from which an empty slot counts as seen empty (tuning seeds 110-119:
 # observable agreement 0.678 at 0.6, 0.695 at 0.45, 0.700 at 0.3, false support and contradiction
 # unchanged; a faint target gives a faint cue, score = weight x confidence)
@@ -189,6 +200,14 @@ def _family_probs(det: Detection, family: list[str]) -> tuple[float, float]:
     return own, twin
 
 
+def _on_target(box: tuple[float, float, float, float], target: tuple[float, float, float, float]) -> bool:
+    """A box in (or over) its target's slot: near the target *and* overlapping it. Near alone is
+    loose: a cover lying beside the housing is about as near as the seated one, but its box barely
+    overlaps the housing's."""
+    rel = relation_scores(box, target)
+    return rel["near"] >= FAR_NEAR and rel["inside"] >= SLOT_OVERLAP
+
+
 def _covered(kb: TaskKB, claim_id: str, detections: list[Detection], tgt: Detection) -> bool:
     """A part that a later step puts on the same target is seen on it: it may hide this claim's part
     (a seated cover hides the gears under it), so the empty slot is not seen."""
@@ -231,7 +250,7 @@ def claim_slot(
     if part is None:
         return None, tgt
     slot = _slot(detections, part_family(kb, part), tgt)
-    if slot is not None and tgt is not None and relation_scores(slot.box, tgt.box)["near"] < FAR_NEAR:
+    if slot is not None and tgt is not None and not _on_target(slot.box, tgt.box):
         slot = None
     return slot, tgt
 
@@ -248,7 +267,7 @@ def slot_occupied(kb: TaskKB, claim_id: str, boxes: Iterable[Detection | TrackSt
     if tgt is None:
         return None
     family = set(part_family(kb, part))
-    return any(b.label in family and relation_scores(b.box, tgt.box)["near"] >= FAR_NEAR for b in boxes)
+    return any(b.label in family and _on_target(b.box, tgt.box) for b in boxes)
 
 
 def claim_role_evidence(
@@ -274,7 +293,7 @@ def claim_role_evidence(
     origin = anchor if target is None else None  # the workpiece origin places only claims without a target
     slot = _slot(detections, family, tgt, origin) if slot_near_target else _best(detections, family)
     rel = relation_scores(slot.box, tgt.box) if slot is not None and tgt is not None else None
-    far = slot_near_target and rel is not None and rel["near"] < FAR_NEAR
+    far = slot_near_target and slot is not None and tgt is not None and not _on_target(slot.box, tgt.box)
     if (
         absence is not None
         and not absence.recent

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from assistant.perception import claim_role_evidence, part_family
+from assistant.perception.roles import Absence, claim_slot, slot_occupied
 from kb import load_kb, shipped_task
 from protocols import Detection
 
@@ -216,7 +217,25 @@ def test_a_look_alike_beside_the_target_says_nothing_about_the_slot() -> None:
         [HOUSING, twin.model_copy(update={"slot_state": None})],
         slot_near_target=True,
     )
-    assert unread.roles["containment"].score > 0.5  # the detector's shares alone: read as before
+    assert unread.roles["containment"].score < 0.1  # beside it, not on it: not in the slot either way
+
+
+def test_a_part_beside_its_target_is_not_in_its_slot() -> None:
+    # near the housing (centre distance) but its box does not lie on the housing's
+    beside = _gear("large_gear_t3", (225, 110, 275, 140), 0.98, conf=0.9)
+    on_edge = _gear("large_gear_t3", (190, 110, 240, 140), 0.98, conf=0.9)  # 60 % of it on the housing
+    assert slot_occupied(KB, "large_gear_inserted", [HOUSING, beside]) is False
+    assert slot_occupied(KB, "large_gear_inserted", [HOUSING, on_edge]) is True
+    assert claim_slot(KB, "large_gear_inserted", [HOUSING, beside]) == (None, HOUSING)
+    assert claim_slot(KB, "large_gear_inserted", [HOUSING, on_edge])[0] == on_edge
+    # so the housing's empty slot is seen: the relation roles speak against the claim
+    absent = claim_role_evidence(
+        KB, "large_gear_inserted", [HOUSING, _gear("large_gear_t7", beside.box, 0.02, conf=0.9)],
+        slot_near_target=True, absence=Absence(),
+    )  # fmt: skip
+    assert absent.roles["containment"].support == 0.0
+    assert absent.roles["containment"].score == pytest.approx(HOUSING.confidence)
+    assert absent.roles["identity_disambiguation"].score == 0.0  # says nothing about who would be in it
 
 
 def test_a_base_part_read_at_the_origin_is_the_one_whose_crop_looks_placed() -> None:
