@@ -222,7 +222,8 @@ class PerceptionPipeline:
         hidden = [t for t in tracks if t.lost > 0]
         claim_ev = {}
         for cid in wanted:
-            occupied = slot_occupied(self.kb, cid, [*dets, *hidden])  # seen, or hidden a moment ago
+            # a part of the family on the target, seen or hidden a moment ago
+            occupied = slot_occupied(self.kb, cid, [*dets, *hidden], self.config.absence_min_target)
             ev = claim_role_evidence(
                 self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns),
                 reliability=self.reliability, anchor=anchor,

@@ -66,6 +66,14 @@ held in front of the housing hides the gears from the camera while its box lies 
 housing's (tried with the overlap rule on seeds 500-509: "it does not look like the small gear is
 fully inserted" about an inserted gear).
 
+A slot is seen empty (``slot_occupied`` False) only on a target seen from ``ABSENCE_MIN_TARGET``,
+as the absence cue: below it, with nothing on it, the slot is not seen (None). A housing glimpsed
+at 0.11-0.25 past the hand that carried the large gear had shown the small gear's slot empty; both
+slots then "filled" on one frame, which is no arrival, and the operator's bare "no, not in line"
+about the large gear went to the small gear (random_1002 of seeds 1000-1009, crops off: false
+contradiction 0.207 and a false assertion; replayed with the rule: 0 and none, pooled false
+contradiction 0.020 -> 0.005, agreement 0.660 -> 0.662; with the crops on nothing changed).
+
 Why the overlap rule everywhere else (replays with the crops on, ``evaluate live --rescore``): a
 part lying beside its target had counted as in its slot, so it blocked the absence cue and refreshed
 ``Absence.recent``; with the rule, observable agreement on tuning seeds 110-119 rose 0.779 -> 0.790,
@@ -255,9 +263,15 @@ def claim_slot(
     return slot, tgt
 
 
-def slot_occupied(kb: TaskKB, claim_id: str, boxes: Iterable[Detection | TrackState]) -> bool | None:
-    """Whether a box of the claim's part family lies near its target's best detection (None: the
-    claim has no target or the target is not seen)."""
+def slot_occupied(
+    kb: TaskKB,
+    claim_id: str,
+    boxes: Iterable[Detection | TrackState],
+    min_target: float = ABSENCE_MIN_TARGET,
+) -> bool | None:
+    """Whether a box of the claim's part family lies on its target's best detection (None: the
+    claim has no target, or the target is not seen, or seen below ``min_target`` with nothing on
+    it - a housing glimpsed past the hand that carries a part does not show its slots empty)."""
     claim = kb.claim(claim_id)
     part, target = claim.entities.get("part"), claim.entities.get("target")
     if part is None or target is None:
@@ -267,7 +281,9 @@ def slot_occupied(kb: TaskKB, claim_id: str, boxes: Iterable[Detection | TrackSt
     if tgt is None:
         return None
     family = set(part_family(kb, part))
-    return any(b.label in family and _on_target(b.box, tgt.box) for b in boxes)
+    if any(b.label in family and _on_target(b.box, tgt.box) for b in boxes):
+        return True
+    return False if tgt.confidence >= min_target else None
 
 
 def claim_role_evidence(

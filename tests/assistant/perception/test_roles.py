@@ -300,3 +300,14 @@ def test_the_target_is_the_one_whose_crop_looks_placed() -> None:
     unread = [d.model_copy(update={"slot_state": None}) for d in (on_table, fixture, gear)]
     plain = claim_role_evidence(KB, "large_gear_inserted", unread, slot_near_target=True)
     assert plain.roles["insertion"].support < 0.1  # without crops the confident twin is the target
+
+
+def test_a_slot_is_seen_empty_only_on_a_target_seen_clearly() -> None:
+    # a housing glimpsed past the hand that carries a gear (read at 0.15) does not show its slots
+    # empty; with a part on it the slot is occupied whatever the housing's confidence
+    glimpsed = HOUSING.model_copy(update={"confidence": 0.15})
+    inside = _gear("large_gear_t3", (150, 110, 200, 140), 0.98, conf=0.9)
+    assert slot_occupied(KB, "large_gear_inserted", [glimpsed]) is None
+    assert slot_occupied(KB, "large_gear_inserted", [glimpsed, inside]) is True
+    assert slot_occupied(KB, "large_gear_inserted", [HOUSING]) is False
+    assert slot_occupied(KB, "large_gear_inserted", [glimpsed], min_target=0.1) is False
