@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 __all__ = [
     "GateConfig",
+    "HandlingConfig",
     "HysteresisConfig",
     "ProposalConfig",
     "ReasoningConfig",
@@ -118,6 +119,20 @@ class ResponderConfig(_Config):
     max_missing_roles: int = Field(default=2, ge=1)
 
 
+class HandlingConfig(_Config):
+    """When a part counts as in the operator's hand (``handling.HeldParts``): lifted - seen on
+    ``rest_frames`` frames from ``min_confidence``, then not seen for ``lost_frames`` while other
+    parts stay in view, its last box ``border`` of the image clear of the edge; held for ``hold_s``
+    unless its family is seen again within ``back_within`` box diagonals of where it lay."""
+
+    min_confidence: float = Field(default=0.3, ge=0.0, le=1.0)
+    rest_frames: int = Field(default=5, ge=1)
+    lost_frames: int = Field(default=3, ge=1)
+    border: float = Field(default=0.03, ge=0.0, lt=0.5)
+    hold_s: float = Field(default=8.0, ge=0.0)
+    back_within: float = Field(default=0.5, gt=0.0)
+
+
 class HysteresisConfig(_Config):
     """Frames a newly decided state must hold before it is shown (``temporal.StateDebouncer``,
     ``temporal.StepHysteresis``); 1 everywhere means no hysteresis. A new proposed step must also
@@ -138,6 +153,7 @@ class ReasoningConfig(_Config):
     gate: GateConfig = Field(default_factory=GateConfig)
     responder: ResponderConfig = Field(default_factory=ResponderConfig)
     hysteresis: HysteresisConfig = Field(default_factory=HysteresisConfig)
+    handling: HandlingConfig = Field(default_factory=HandlingConfig)
     # Verify every step claim on every frame (True) or only the proposal's active claims (False).
     verify_all_claims: bool = False
     # With verify_all_claims, what the operator is shown (``ReasoningEngine.shown_state``):

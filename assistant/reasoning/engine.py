@@ -31,6 +31,7 @@ from typing import Literal
 from assistant.reasoning.arrivals import SlotArrivals
 from assistant.reasoning.config import ReasoningConfig
 from assistant.reasoning.gate import ContextGate
+from assistant.reasoning.handling import HeldParts
 from assistant.reasoning.memory import ClaimChange, Memory
 from assistant.reasoning.proposal import Proposal, StepProposer, expand_steps
 from assistant.reasoning.responder import IntentLike, Phraser, Responder, Response, SessionView
@@ -125,6 +126,7 @@ class ReasoningEngine:
         self.arrivals = SlotArrivals(
             slots=_slots(kb)
         )  # which claim's part the operator has just put in place
+        self.handling = HeldParts(kb, self.config.handling)  # which part is in the operator's hand
         self.t0: float | None = t0  # session start; None = the first event's time
         self.t = t0 or 0.0
         self.proposal: Proposal = self.proposer.propose(None, self.memory, self.t)  # before any frame
@@ -143,6 +145,7 @@ class ReasoningEngine:
             evidence=self.evidence,
             t=self.t,
             t0=self.t0 or 0.0,
+            held=self.handling.held(self.t),
         )
 
     def current_step(self) -> str | None:
@@ -185,6 +188,7 @@ class ReasoningEngine:
         self._clock(t)
         self.evidence = evidence
         self.arrivals.update(evidence.claims, t)
+        self.handling.update(evidence, t)
         verifier = self.verifier
         proposal: Proposal | None = None
         if self.config.verify_all_claims:

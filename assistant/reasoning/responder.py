@@ -20,6 +20,7 @@ from dataclasses import replace
 from typing import Any
 
 from assistant.reasoning.config import ResponderConfig
+from assistant.reasoning.handling import HeldPart
 from assistant.reasoning.responses import IntentLike, Phraser, Response, ResponseKind, SessionView
 from assistant.reasoning.states import ClaimState, VerdictReason
 from assistant.reasoning.wording import Wording
@@ -190,20 +191,25 @@ class Responder:
         return self._finish(Response(text, "warning", None, (claim,), claim=claim), view)
 
     # -- intent handlers ---------------------------------------------------------------------------
-    def _held_detection(self, view: SessionView) -> Detection | None:
-        """The part the operator most likely holds: a loose part (its step not complete), most confident."""
+    def _held_detection(self, view: SessionView) -> Detection | HeldPart | None:
+        """The part the operator most likely holds: the latest one lifted out of view a moment ago
+        whose step is not complete (``view.held``, ``handling.py``: a hand hides most of what it
+        grips), else a loose part (its step not complete) in view, the most confident."""
+
+        def loose(label: str) -> int:
+            steps = [s.id for s in self.kb.steps if label in s.parts]
+            return 0 if steps and all(view.memory.step_complete(s) for s in steps) else 1
+
+        in_hand = next((h for h in view.held if loose(h.label)), None)
+        if in_hand is not None:
+            return in_hand
         if view.evidence is None:
             return None
         known = {p.id for p in self.kb.parts}
         dets = [d for d in view.evidence.detections if d.label in known]
         if not dets:
             return None
-
-        def loose(d: Detection) -> int:
-            steps = [s.id for s in self.kb.steps if d.label in s.parts]
-            return 0 if steps and all(view.memory.step_complete(s) for s in steps) else 1
-
-        return max(dets, key=lambda d: (loose(d), d.confidence))
+        return max(dets, key=lambda d: (loose(d.label), d.confidence))
 
     def _identify(self, view: SessionView, intent_name: str) -> tuple[str | None, Response | None]:
         """Part id of the held part, or a hedged answer when identity is not clear enough."""

@@ -10,6 +10,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
+from assistant.reasoning.handling import HeldPart
 from assistant.reasoning.memory import Memory
 from assistant.reasoning.proposal import Proposal
 from assistant.reasoning.states import Verdict
@@ -75,6 +76,7 @@ class SessionView:
     evidence: Evidence | None = None
     t: float = 0.0
     t0: float = 0.0  # session start, for "at 1:05" times
+    held: tuple[HeldPart, ...] = ()  # parts lifted out of view a moment ago, the latest first (``handling``)
 
     def current_step(self) -> str | None:
         """Top proposal unless it is already complete; None when every step is complete."""

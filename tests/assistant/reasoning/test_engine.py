@@ -487,3 +487,35 @@ def test_a_frame_that_sees_nothing_of_a_claim_does_not_settle_it(decide_unobserv
     else:
         assert set(states) == {INS}
         assert engine.verdicts["small_gear_inserted"].reason == VerdictReason.WEAK
+
+
+def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_table() -> None:
+    """The hand that picks up the small gear hides it; the cover stays in view on the table, read more
+    surely: the engine follows the lift, so the answer is the small gear (``handling.py``)."""
+    from protocols import Detection, Evidence
+
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    cover = Detection(
+        label="cover_t5",
+        class_id=6,
+        box=(300, 100, 420, 170),
+        confidence=0.95,
+        identity_margin=0.8,
+        track_id=1,
+    )
+    gear = Detection(
+        label="small_gear_t2",
+        class_id=2,
+        box=(320, 240, 370, 290),
+        confidence=0.8,
+        identity_margin=0.6,
+        track_id=2,
+    )
+    t = 0.0
+    for dets in [[cover, gear]] * 8 + [[cover]] * 10:
+        t += 0.1
+        engine.on_evidence(Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=dets))
+    intent, r = say(engine, "which part am I holding?", t + 1.0)
+    assert intent.name == "part_query" and r.text.startswith("It looks like the small gear"), r.text

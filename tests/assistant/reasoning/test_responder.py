@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -15,6 +17,7 @@ from assistant.reasoning import (
     VerdictReason,
     Verifier,
 )
+from assistant.reasoning.handling import HeldPart
 from assistant.speech.intents import Intent, IntentSlots
 from tests.assistant.reasoning.helpers import all_roles, bracket, detection, evidence, gearbox, holding
 
@@ -233,3 +236,22 @@ def test_no_response_states_an_unsupported_claim(assignment, focus, score, suppo
     for r in responses:
         check_grounding(kb, m, r.text, r.asserted)
         assert r.kind in ("answer", "guidance", "confirm_request", "warning")
+
+
+def test_part_query_names_the_part_in_hand_over_a_confident_one_on_the_table() -> None:
+    # the hand hides the small gear it carries; the cover lies in plain view, read more surely
+    kb = gearbox()
+    m = Memory(kb)
+    table = evidence(detections=[detection("cover_t5", 0.95, 0.6)])
+    lifted = HeldPart("small_gear_t2", 0.8, 0.5, 9.0)
+    view = view_of(kb, m, table)
+    assert Responder(kb).respond(ask("part_query"), view).text.startswith("It looks like the cover")
+    r = Responder(kb).respond(ask("part_query"), replace(view, held=(lifted,)))
+    assert r.text.startswith("It looks like the small gear") and not r.clarify
+    unsure = HeldPart("small_gear_t2", 0.8, 0.05, 9.0)  # the twins are not told apart
+    r = Responder(kb).respond(ask("part_query"), replace(view, held=(unsure,)))
+    assert r.clarify and set(r.options) == {"small_gear_t2", "small_gear_t8"}
+    m.apply_label("housing_placed", S, 1.0, 1.0)
+    m.apply_label("small_gear_inserted", S, 1.0, 1.0)  # its step is done: not the part in hand
+    r = Responder(kb).respond(ask("part_query"), replace(view_of(kb, m, table), held=(lifted,)))
+    assert r.text.startswith("It looks like the cover")
