@@ -15,12 +15,14 @@ from __future__ import annotations
 import asyncio
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from assistant.reasoning import ReasoningConfig
+from clients.evaluation.identity_probe import probe_identity
 from clients.evaluation.live_scoring import SessionScore, pool_scores, score_session
 from clients.evaluation.live_trace import read_timelines, read_truth
 from clients.evaluation.timeline_plot import plot_session_timeline
@@ -67,12 +69,27 @@ class LiveEvalResult:
     md_path: Path
 
 
-def score_trace(trace: Path, folder: Path, kb: TaskKB, name: str, png: Path | None = None) -> SessionScore:
-    """Score one trace against one rendered session folder (and draw its timeline)."""
+def score_trace(
+    trace: Path,
+    folder: Path,
+    kb: TaskKB,
+    name: str,
+    png: Path | None = None,
+    reasoning: ReasoningConfig | None = None,
+) -> SessionScore:
+    """Score one trace against one rendered session folder (and draw its timeline); ``reasoning``
+    is the preset the trace was made with, for the identity probe (``identity_probe``)."""
     step_claims = [(s.id, list(s.claims)) for s in kb.steps]
     frames = read_truth(folder)
     tl = read_timelines(trace, kb)
     score = score_session(name, frames, tl.shown, tl.proposals, tl.utterances, step_claims)
+    probe = probe_identity(trace, frames, kb, reasoning)
+    score = replace(
+        score,
+        probe_carrying_frames=probe.carrying_frames, probe_carrying_named=probe.carrying_named,
+        probe_carrying_correct=probe.carrying_correct, probe_idle_frames=probe.idle_frames,
+        probe_idle_named=probe.idle_named, probe_idle_correct=probe.idle_correct,
+    )  # fmt: skip
     if png is not None:
         labels = {c.id: c.id for c in kb.claims}
         plot_session_timeline(png, f"{name} ({trace.name})", frames, tl.shown, tl.proposals, tl.utterances,
@@ -157,7 +174,8 @@ def rescore_run(
         replay_recording(load_recording(Path(row["trace"])), kb, new, options, classifier=classifier)
         traces[name] = new
         folder = Path(run) / "sim" / name
-        scores.append(score_trace(new, folder, kb, name, out / "timelines" / f"{name}.png"))
+        png = out / "timelines" / f"{name}.png"
+        scores.append(score_trace(new, folder, kb, name, png, options.reasoning))
     settings = {**doc["settings"], "command": "evaluate live --rescore", "rescored_from": str(run),
                 "replay": options.model_dump(mode="json")}  # fmt: skip
     return write_report(out, scores, traces, settings)
@@ -240,6 +258,12 @@ def render_markdown(
             "Targets (pooled unless stated): "
             + "; ".join(f"{k} {t}" for k, t in _TARGETS)
             + f". Worst session false support: {worst:.3f}; proposal / true changes: {_fmt(ratio, 2)}.",
+            "",
+            "Identity asked after every frame (identity_probe): while a part is carried "
+            f"{_fmt(m['identity_probe_carrying'])} of {m['identity_probe_carrying_named']} named answers "
+            f"({m['identity_probe_carrying_frames']} frames), with nothing carried "
+            f"{_fmt(m['identity_probe_idle'])} of {m['identity_probe_idle_named']} "
+            f"({m['identity_probe_idle_frames']} frames).",
         ]
     lines += [
         "",

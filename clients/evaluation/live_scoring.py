@@ -32,7 +32,10 @@ Metrics (choices where the issue leaves room are written here and tested):
 * ``identity_accuracy``: of the part-query answers that name one part, the fraction naming a part
   that was being carried (or, when nothing was carried, a part the truth lists among the loose parts
   in view); hedged answers name no part and are counted apart (``identity_hedged``). None when no
-  answer named a part.
+  answer named a part;
+* ``identity_probe_carrying`` / ``identity_probe_idle``: the same rule for the part query asked
+  after *every* frame (``identity_probe``; the operator asks too rarely to compare answers), over
+  the frames with a carry and those without (named answers; frames and named counts beside).
 """
 
 from __future__ import annotations
@@ -121,6 +124,13 @@ class SessionScore:
     identity_named: int
     identity_hedged: int
     per_claim_agreement: dict[str, float] = field(default_factory=dict)
+    # the part query asked after every frame (``identity_probe``), with and without a carry
+    probe_carrying_frames: int = 0
+    probe_carrying_named: int = 0
+    probe_carrying_correct: int = 0
+    probe_idle_frames: int = 0
+    probe_idle_named: int = 0
+    probe_idle_correct: int = 0
 
     @property
     def minutes(self) -> float:
@@ -144,6 +154,12 @@ class SessionScore:
             "identity_accuracy": _ratio(self.identity_correct, self.identity_named),
             "identity_named": self.identity_named,
             "identity_hedged": self.identity_hedged,
+            "identity_probe_carrying": _ratio(self.probe_carrying_correct, self.probe_carrying_named),
+            "identity_probe_carrying_named": self.probe_carrying_named,
+            "identity_probe_carrying_frames": self.probe_carrying_frames,
+            "identity_probe_idle": _ratio(self.probe_idle_correct, self.probe_idle_named),
+            "identity_probe_idle_named": self.probe_idle_named,
+            "identity_probe_idle_frames": self.probe_idle_frames,
             "claim_frames": self.claim_frames,
             "duration_s": self.duration_s,
         }
@@ -309,7 +325,9 @@ def pool_scores(scores: Sequence[SessionScore]) -> SessionScore:
             "claim_frames", "not_true_frames", "true_frames", "false_support_frames",
             "false_contradiction_frames", "agreeing_frames", "proposal_changes", "true_step_changes",
             "missed_changes", "unobservable_changes", "false_assertions", "assertions",
-            "identity_correct", "identity_named", "identity_hedged",
+            "identity_correct", "identity_named", "identity_hedged", "probe_carrying_frames",
+            "probe_carrying_named", "probe_carrying_correct", "probe_idle_frames", "probe_idle_named",
+            "probe_idle_correct",
         ):  # fmt: skip
             setattr(total, name, getattr(total, name) + getattr(s, name))
         total.latencies_s = total.latencies_s + list(s.latencies_s)

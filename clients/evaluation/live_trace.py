@@ -24,7 +24,7 @@ from kb import TaskKB
 from protocols import Topic
 from protocols.traces import read_trace
 
-__all__ = ["SessionTimelines", "TraceClock", "named_part", "read_timelines", "read_truth"]
+__all__ = ["SessionTimelines", "TraceClock", "named_part", "read_timelines", "read_truth", "trace_clock"]
 
 _HEDGES = ("can't", "cannot", " or the ", "not sure", "i don't know")
 _LOOSE_STATES = ("on_table",)
@@ -86,7 +86,8 @@ def named_part(text: str, kb: TaskKB) -> str | None:
     return best[2] if best is not None else None
 
 
-def _clock(path: Path) -> TraceClock:
+def trace_clock(path: Path) -> TraceClock:
+    """The clock of one trace: its image records map log times to capture times (session seconds)."""
     pairs = sorted(
         (r.log_time_ns, r.publish_time_ns) for r in read_trace(path, [Topic.GLASSES_IMAGE], skip_invalid=True)
     )
@@ -100,7 +101,7 @@ def _clock(path: Path) -> TraceClock:
 def read_timelines(path: Path, kb: TaskKB) -> SessionTimelines:
     """Shown claim states, step proposals and responses of one trace, on the session clock."""
     path = Path(path)
-    clock = _clock(path)
+    clock = trace_clock(path)
     topics = [
         Topic.REASONING_CLAIMS,
         Topic.REASONING_PROPOSAL,
