@@ -14,17 +14,19 @@ image border by ``border`` of the image size (it did not leave the view). It cou
 family appears where it lay (its last centre moved by the median shift of the tracks seen then and
 now, within ``back_within`` of its box diagonal - the tracker gives a part seen again after a while
 a new id); a part at least its size now lies over that place (the cover lowered onto the housing
-hides it); or its family's slot fills (it was put in place).
+hides it); or its family's slot fills that was empty when it vanished (it was put in place).
 
 Choices: a lifted track is read as the most confident of its last ``rest_frames`` detections, and
 the responder hedges that reading like any other. A detection counts from ``min_confidence``. A
-track last seen in its slot (a claim of its part reads ``slot_occupied``) that vanishes is hidden by
+track last seen in its slot (a claim of its part reads ``slot_occupied`` and the track's centre lies
+on that claim's target) that vanishes is hidden by
 the next part (a seated cover hides the gears), not lifted. The latest lift comes first; the
 responder takes the first whose step is not complete, before the most confident loose part in view.
 
 Asked on every frame of the replayed streams of seeds 1000-1009 (crops on; the tuning set of this
-module), the answer named the carried part on 0 of 345 named answers while a part was carried
-without this memory, 62 % of 399 with it; with no carry, 84 % named a loose part in view either way.
+module; ``evaluate live`` reports it as ``identity_probe``), the answer named the carried part on
+0 of 345 named answers while a part was carried without this memory, 60 % of 411 with it; with no
+carry, 85 % and 84 % named a loose part in view.
 Tried and dropped: every rest frame read from 0.5 (carries 0.45: a part whose reading wavers was
 never lifted; a base part half hidden by the work on it is accounted for by the part over it
 instead); ``back_within`` 0.8 (0.48); a *carried* cue (a track moving against the median shift of
@@ -69,6 +71,7 @@ class _Track:
     in_slot: bool = False  # a claim of its part read its slot occupied when it was last seen
     gone_at: float = 0.0  # the first frame it was not seen
     scene: dict[int, _Point] = field(default_factory=dict)  # other tracks' centres when it vanished
+    slot_was_filled: bool = False  # its family's slot was occupied when it vanished
     lifted_at: float | None = None
 
 
@@ -86,8 +89,10 @@ class HeldParts:
     def __init__(self, kb: TaskKB, config: HandlingConfig | None = None) -> None:
         self.config = config or HandlingConfig()
         self._family_of = {p.id: min({p.id, *p.confusable_with}) for p in kb.parts}
-        self._part_of_claim = {
-            c.id: c.entities["part"] for c in kb.claims if c.entities.get("part") in self._family_of
+        self._slot_of_claim = {  # claim -> (its part's family, its target's family)
+            c.id: (self._family_of[c.entities["part"]], self._family_of[c.entities["target"]])
+            for c in kb.claims
+            if c.entities.get("part") in self._family_of and c.entities.get("target") in self._family_of
         }
         self._tracks: dict[int, _Track] = {}
 
@@ -99,11 +104,14 @@ class HeldParts:
                 continue
             if d.track_id not in seen or d.confidence > seen[d.track_id].confidence:
                 seen[d.track_id] = d
-        filled = {
-            self._family_of[self._part_of_claim[cid]]
-            for cid, ev in evidence.claims.items()
-            if ev.slot_occupied and cid in self._part_of_claim
-        }
+        targets: dict[str, list[Detection]] = {}
+        for d in seen.values():
+            targets.setdefault(self._family_of[d.label], []).append(d)
+        filled: dict[str, list[Detection]] = {}  # part family -> the targets its occupied slots are on
+        for cid, ev in evidence.claims.items():
+            if ev.slot_occupied and cid in self._slot_of_claim:
+                part, target = self._slot_of_claim[cid]
+                filled.setdefault(part, []).extend(targets.get(target, []))
         now = {tid: _centre(d.box) for tid, d in seen.items()}
         w, h = evidence.image_size
         for tid, d in seen.items():
@@ -114,14 +122,17 @@ class HeldParts:
                 tr.recent.popleft()
             tr.centre, tr.diagonal = now[tid], _diagonal(d.box)
             tr.clear = self._clear(d.box, w, h)
-            tr.in_slot = tr.family in filled
+            cx, cy = now[tid]
+            tr.in_slot = any(
+                t.box[0] <= cx <= t.box[2] and t.box[1] <= cy <= t.box[3] for t in filled.get(tr.family, [])
+            )
         for tid, tr in list(self._tracks.items()):
             if tid in seen:
                 continue
             tr.missing += 1
             if tr.missing == 1:
                 at_rest, tr.rest, tr.gone_at = tr.rest >= cfg.rest_frames, 0, t
-                tr.scene = {o: c for o, c in now.items()}
+                tr.scene, tr.slot_was_filled = dict(now), tr.family in filled
                 if not (at_rest and tr.clear and not tr.in_slot):
                     tr.recent.clear()  # not a lift: a flicker, a part leaving the view, or hidden in its slot
             if tr.missing == cfg.lost_frames:
@@ -129,7 +140,8 @@ class HeldParts:
                     tr.lifted_at = tr.gone_at
                 else:
                     tr.recent.clear()  # everything went out of view: the camera looked away
-            if tr.lifted_at is not None and (tr.family in filled or self._back(tr, seen, now)):
+            placed = tr.family in filled and not tr.slot_was_filled
+            if tr.lifted_at is not None and (placed or self._back(tr, seen, now)):
                 tr.lifted_at = None
                 tr.recent.clear()
             if t - tr.gone_at > cfg.hold_s:

@@ -80,6 +80,14 @@ def test_of_two_twins_the_hand_covered_the_one_not_seen_again() -> None:
 def test_a_lifted_part_whose_slot_fills_is_placed() -> None:
     placed = [_frame([_cover()], occupied={"small_gear_inserted": True})]
     assert _run(AT_REST + GONE + placed).held(1.1) == ()
+    # its twin already in the slot (on the housing): the slot was full before the gear on the table
+    # vanished, so that one is in hand, not put in place
+    full = {"small_gear_inserted": True}
+    in_slot: Box = (190.0, 120.0, 240.0, 170.0)
+    table = [_det("housing_t5", HOUSING, 4), _det("small_gear_t8", in_slot, 5), _cover()]
+    twin_in = [_frame([_gear(), *table], occupied=full)] * 6
+    gone = [_frame(table, occupied=full)] * 4
+    assert [h.label for h in _run(twin_in + gone).held(1.0)] == ["small_gear_t2"]
 
 
 def test_no_lift_when_the_camera_looks_away_or_the_part_leaves_the_view() -> None:
