@@ -12,7 +12,12 @@ before the session looked); a slot not seen (no target: ``None``) neither emptie
 parts of two different slots arriving on the same frame are no arrival at all (``slots`` says
 which claims share a slot: a part and its look-alikes in one target): an operator puts one part in
 place at a time, so that is the camera coming back to slots it had lost, and a bare "no, that is
-wrong" about the large gear just put in was taken for the small gear that came back into view.
+wrong" about the large gear just put in was taken for the small gear that came back into view -
+unless exactly one of those slots fills for the first time in the session: the others were seen
+filled before and are coming back into view (a hand carrying the large gear over the housing had
+hidden the small gear seated since the start; both slots then read filled on one frame, and "no,
+not too long" about the wrong large gear just put in went to the small gear: random_1109 of the
+simulated cell, a false contradiction on 40 % of its claim-frames).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ class SlotArrivals:
         self.slots = dict(slots or {})  # claim -> its slot (claims without an entry: a slot each)
         self._empty: dict[str, int] = {}
         self._arrived: dict[str, float] = {}
+        self._seen_filled: set[str] = set()  # slots seen occupied at some frame
 
     def update(self, claims: Mapping[str, ClaimEvidence], t: float) -> None:
         now: list[str] = []
@@ -47,9 +53,15 @@ class SlotArrivals:
                 self._empty[cid] = 0
             else:
                 self._empty[cid] = self._empty.get(cid, 0) + 1
-        if len({self.slots.get(cid, cid) for cid in now}) == 1:  # one slot filled: a part put in place
+        filling = {self.slots.get(cid, cid) for cid in now}
+        if len(filling) > 1:  # coming back into view, unless one of them fills for the first time
+            first = filling - self._seen_filled
+            filling = first if len(first) == 1 else filling
+        if len(filling) == 1:  # one slot filled: a part put in place
             for cid in now:
-                self._arrived[cid] = t
+                if self.slots.get(cid, cid) in filling:
+                    self._arrived[cid] = t
+        self._seen_filled |= {self.slots.get(cid, cid) for cid, ev in claims.items() if ev.slot_occupied}
 
     def latest(self, ref: float, window_s: float, among: set[str] | None = None) -> str | None:
         """The claim whose part arrived last, at most ``window_s`` before ``ref`` (and not after it)."""
@@ -63,3 +75,4 @@ class SlotArrivals:
     def reset(self) -> None:
         self._empty.clear()
         self._arrived.clear()
+        self._seen_filled.clear()

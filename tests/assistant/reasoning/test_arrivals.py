@@ -61,3 +61,25 @@ def test_two_slots_filling_on_one_frame_are_the_camera_coming_back_not_a_placeme
     for i, occupied in enumerate([False, False, True]):
         c.update({"small": ClaimEvidence(slot_occupied=occupied)}, 0.1 * i)
     assert c.latest(1.0, 6.0) == "small"
+
+
+def test_of_two_slots_filling_together_the_one_never_filled_before_is_the_arrival() -> None:
+    """The small gear sat in its slot from the start; a hand carrying the large gear hid it, and both
+    slots read filled on one frame: the small gear came back into view, the large gear arrived."""
+    slots = {"small": "housing:small", "large": "housing:large"}
+    a = SlotArrivals(empty_frames=2, slots=slots)
+    frames = [(True, False), (True, False), (False, False), (False, False), (False, False), (True, True)]
+    for i, (small, large) in enumerate(frames):
+        a.update(
+            {"small": ClaimEvidence(slot_occupied=small), "large": ClaimEvidence(slot_occupied=large)},
+            0.1 * i,
+        )
+    assert a.latest(1.0, 6.0) == "large"
+    b = SlotArrivals(empty_frames=2, slots=slots)  # both seen filled before: no arrival
+    frames = [(True, True), (False, False), (False, False), (True, True)]
+    for i, (small, large) in enumerate(frames):
+        b.update(
+            {"small": ClaimEvidence(slot_occupied=small), "large": ClaimEvidence(slot_occupied=large)},
+            0.1 * i,
+        )
+    assert b.latest(1.0, 6.0) is None

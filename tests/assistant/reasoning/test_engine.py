@@ -497,21 +497,11 @@ def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_tab
     kb = gearbox()
     engine = ReasoningEngine(kb)
     engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
-    cover = Detection(
-        label="cover_t5",
-        class_id=6,
-        box=(300, 100, 420, 170),
-        confidence=0.95,
-        identity_margin=0.8,
-        track_id=1,
-    )
-    gear = Detection(
-        label="small_gear_t2",
-        class_id=2,
-        box=(320, 240, 370, 290),
-        confidence=0.8,
-        identity_margin=0.6,
-        track_id=2,
+    cover, gear = (
+        Detection(label=label, class_id=k, box=box, confidence=conf, identity_margin=0.7, track_id=k)
+        for k, (label, box, conf) in enumerate(
+            [("cover_t5", (300, 100, 420, 170), 0.95), ("small_gear_t2", (320, 240, 370, 290), 0.8)]
+        )
     )
     t = 0.0
     for dets in [[cover, gear]] * 8 + [[cover]] * 10:
