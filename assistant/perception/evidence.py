@@ -26,7 +26,13 @@ from assistant.perception.identity_reliability import (
     load_identity_reliability,
     shipped_identity_reliability,
 )
-from assistant.perception.roles import ABSENCE_MIN_TARGET, Absence, claim_role_evidence, slot_occupied
+from assistant.perception.roles import (
+    ABSENCE_MIN_TARGET,
+    Absence,
+    claim_role_evidence,
+    covered_by_later_part,
+    slot_occupied,
+)
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
@@ -145,6 +151,7 @@ class PerceptionPipeline:
         self.reliability = _reliability(self.config, self.detector, self.slot_identity)
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
+        self._covered: dict[str, int] = {}  # claim -> t_ns a later part was last seen on its target
         self._pairs: list[tuple[str, str]] = []
         for c in kb.claims:
             part, target = c.entities.get("part"), c.entities.get("target")
@@ -156,6 +163,7 @@ class PerceptionPipeline:
     def reset(self) -> None:
         self._frame = 0
         self._in_slot.clear()
+        self._covered.clear()
         if self.tracker is not None:
             self.tracker.reset()
         self.identity.reset()
@@ -166,13 +174,18 @@ class PerceptionPipeline:
         """The absence cue of one claim on this frame (``roles.py``): the part counts as hidden
         while it was seen in its slot (a detection or a lost track near the target) within
         ``absence_memory_s``, or - with no memory limit - until the part itself (not a look-alike)
-        is seen away from its target."""
+        is seen away from its target; and while a later part was seen on the target within
+        ``absence_memory_s`` (on this frame only, with no limit)."""
         weight = self.config.absence_weight
         if weight <= 0:
             return None
         if occupied:
             self._in_slot[claim_id] = t_ns
+        if covered_by_later_part(self.kb, claim_id, dets):
+            self._covered[claim_id] = t_ns
         memory = self.config.absence_memory_s
+        covered = self._covered.get(claim_id)
+        covered_recently = covered is not None and (t_ns - covered) / 1e9 <= (memory or 0.0)
         seen = self._in_slot.get(claim_id)
         if seen is not None and memory is None and occupied is False:
             part = self.kb.claim(claim_id).entities.get("part")
@@ -180,6 +193,7 @@ class PerceptionPipeline:
                 del self._in_slot[claim_id]  # seen away from its target: moved, not hidden
                 seen = None
         recent = seen is not None and (memory is None or (t_ns - seen) / 1e9 <= memory)
+        recent = recent or covered_recently
         return Absence(weight=weight, recent=recent, min_target=self.config.absence_min_target)
 
     def process(

@@ -61,7 +61,10 @@ insufficient, never contradicted), the relation roles are observed against the c
 ``Absence.weight`` x the target's confidence, support 0 (a gap role: the rim shows no seated part).
 Identity roles stay unobserved: nothing in the slot says nothing about who would be in it. A part
 that a later step puts on the same target, seen near it, may hide the slot (a seated cover hides the
-gears under it): then there is no absence cue. Near is enough here, without the overlap: a cover
+gears under it): then there is no absence cue, nor while the caller says such a part was seen on
+the target a moment ago (``Absence.recent``: a seated cover misread as the housing on one frame had
+shown the housing "empty" and "it looks like gear on the wrong shaft" followed about a large gear
+inserted under it - random_1208 of the simulated cell). Near is enough here, without the overlap: a cover
 held in front of the housing hides the gears from the camera while its box lies mostly beside the
 housing's (tried with the overlap rule on seeds 500-509: "it does not look like the small gear is
 fully inserted" about an inserted gear).
@@ -98,6 +101,7 @@ __all__ = [
     "Absence",
     "claim_role_evidence",
     "claim_slot",
+    "covered_by_later_part",
     "part_family",
     "slot_occupied",
 ]
@@ -221,6 +225,14 @@ def _covered(kb: TaskKB, claim_id: str, detections: list[Detection], tgt: Detect
     (a seated cover hides the gears under it), so the empty slot is not seen."""
     later = _later_parts(kb, claim_id)
     return any(d.label in later and relation_scores(d.box, tgt.box)["near"] >= FAR_NEAR for d in detections)
+
+
+def covered_by_later_part(kb: TaskKB, claim_id: str, detections: list[Detection]) -> bool:
+    """A part that a later step puts on this claim's target is seen on its best detection (the
+    claim's part may be hidden under it: no absence cue)."""
+    target = kb.claim(claim_id).entities.get("target")
+    tgt = _target(detections, part_family(kb, target)) if target else None
+    return tgt is not None and _covered(kb, claim_id, detections, tgt)
 
 
 def _under_later_part(kb: TaskKB, claim_id: str, detections: list[Detection], slot: Detection) -> bool:

@@ -110,6 +110,31 @@ def test_a_part_seen_in_its_slot_counts_as_hidden_for_the_absence_memory(pipe: P
     assert roles(0.0, [housing])["insertion"].support == 0.0  # never seen in the slot
 
 
+def test_a_later_part_seen_on_the_target_a_moment_ago_hides_the_slot(pipe: PerceptionPipeline) -> None:
+    """The seated cover, then on one frame only the housing (the cover misread as the housing, or
+    lifted an instant): the gears may be under it, so the slot is not seen empty for
+    absence_memory_s after the cover was last seen on the housing."""
+    from protocols import Detection
+
+    housing = Detection(label="housing_t5", class_id=0, box=(100, 100, 220, 170), confidence=0.9)
+    cover = Detection(label="cover_t5", class_id=6, box=(100, 90, 220, 160), confidence=0.9)
+    memory = pipe.config.absence_memory_s
+    assert memory is not None and memory > 0
+    rgb = np.zeros((240, 320, 3), dtype=np.uint8)
+
+    def insertion(t_s: float, dets: list[Detection]):
+        ev = pipe.process(rgb, t_ns=round(t_s * 1e9), detections=dets, claims=["large_gear_inserted"])
+        return ev.claims["large_gear_inserted"].roles["insertion"]
+
+    pipe.reset()
+    assert insertion(0.0, [housing, cover]).score == 0.0  # covered: nothing observed
+    assert insertion(0.1, [housing]).score == 0.0  # the cover a moment ago: still hidden
+    empty = insertion(memory + 0.5, [housing])
+    assert empty.score > 0.5 and empty.support == 0.0  # long enough: the empty slot is seen
+    pipe.reset()
+    assert insertion(0.0, [housing]).support == 0.0  # never covered: empty at once
+
+
 def test_each_claim_says_whether_its_slot_holds_a_part(pipe: PerceptionPipeline) -> None:
     """slot_occupied: a part of the family near the target (or its track hidden a moment ago); False
     for a target seen with nothing near it; None without the target."""
