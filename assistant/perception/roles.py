@@ -56,18 +56,18 @@ Absence (``absence`` given, claims with a target): a target seen (confidence >=
 ``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family
 in its slot is evidence that the part is not there - the housing with no cover on it shows the
 cover is not seated, which the frame decides as surely as a cover seen on the table. Unless the
-caller says the part was in its slot a moment ago (``Absence.recent``: it may be hidden behind a hand, not gone - occlusion must give
-insufficient, never contradicted), the relation roles are observed against the claim: score =
+caller says the part was in its slot a moment ago (``Absence.recent``: it may be hidden behind a
+hand, not gone - occlusion must give insufficient, never contradicted), the relation roles are observed against the claim: score =
 ``Absence.weight`` x the target's confidence, support 0 (a gap role: the rim shows no seated part).
 Identity roles stay unobserved: nothing in the slot says nothing about who would be in it. A part
 that a later step puts on the same target, seen near it, may hide the slot (a seated cover hides the
 gears under it): then there is no absence cue, nor while the caller says such a part was seen on
 the target a moment ago (``Absence.recent``: a seated cover misread as the housing on one frame had
 shown the housing "empty" and "it looks like gear on the wrong shaft" followed about a large gear
-inserted under it - random_1208 of the simulated cell). Near is enough here, without the overlap: a cover
-held in front of the housing hides the gears from the camera while its box lies mostly beside the
-housing's (tried with the overlap rule on seeds 500-509: "it does not look like the small gear is
-fully inserted" about an inserted gear).
+inserted under it - random_1208 of the simulated cell). Near is enough here, without the overlap:
+a cover held in front of the housing hides the gears from the camera while its box lies mostly
+beside the housing's (tried with the overlap rule on seeds 500-509: "it does not look like the
+small gear is fully inserted" about an inserted gear).
 
 A slot is seen empty (``slot_occupied`` False) only on a target seen from ``ABSENCE_MIN_TARGET``,
 as the absence cue: below it, with nothing on it, the slot is not seen (None). A housing glimpsed

@@ -19,9 +19,9 @@ hides it); or its family's slot fills that was empty when it vanished (it was pu
 Choices: a lifted track is read as the most confident of its last ``rest_frames`` detections, and
 the responder hedges that reading like any other. A detection counts from ``min_confidence``. A
 track last seen in its slot (a claim of its part reads ``slot_occupied`` and the track's centre lies
-on that claim's target) that vanishes is hidden by
-the next part (a seated cover hides the gears), not lifted. The latest lift comes first; the
-responder takes the first whose step is not complete, before the most confident loose part in view.
+on that claim's target) that vanishes is hidden by the next part (a seated cover hides the gears),
+not lifted. The latest lift comes first; the responder takes the first whose step is not complete,
+before the most confident loose part in view.
 
 Asked on every frame of the replayed streams of seeds 1000-1009 (crops on; the tuning set of this
 module; ``evaluate live`` reports it as ``identity_probe``), the answer named the carried part on
@@ -68,7 +68,7 @@ class _Track:
     centre: _Point = (0.0, 0.0)  # on the last frame it was seen
     diagonal: float = 1.0
     clear: bool = False  # its last box lay clear of the image border
-    in_slot: bool = False  # a claim of its part read its slot occupied when it was last seen
+    in_slot: bool = False  # last seen on the target of a claim of its part that read its slot occupied
     gone_at: float = 0.0  # the first frame it was not seen
     scene: dict[int, _Point] = field(default_factory=dict)  # other tracks' centres when it vanished
     slot_was_filled: bool = False  # its family's slot was occupied when it vanished
@@ -124,7 +124,8 @@ class HeldParts:
             tr.clear = self._clear(d.box, w, h)
             cx, cy = now[tid]
             tr.in_slot = any(
-                t.box[0] <= cx <= t.box[2] and t.box[1] <= cy <= t.box[3] for t in filled.get(tr.family, [])
+                tgt.box[0] <= cx <= tgt.box[2] and tgt.box[1] <= cy <= tgt.box[3]
+                for tgt in filled.get(tr.family, [])
             )
         for tid, tr in list(self._tracks.items()):
             if tid in seen:
