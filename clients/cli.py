@@ -26,6 +26,7 @@ _COMMAND_MODULES: list[tuple[str, str | None]] = [
     ("clients.commands.evaluate", "evaluate"),
     ("clients.commands.trace", "trace"),
     ("clients.commands.bench", "bench"),
+    ("clients.commands.detector_state", None),
     ("clients.commands.bench_service", None),
     ("clients.commands.bench_suite", None),
     ("clients.commands.bench_turns", None),

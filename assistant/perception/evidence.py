@@ -35,6 +35,12 @@ from assistant.perception.roles import (
 )
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
+from assistant.perception.state_reliability import (
+    StateReliability,
+    load_state_reliability,
+    shipped_state_reliability,
+    shrink_states,
+)
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
 from kb import TaskKB
 from protocols import CameraGeometry, Detection, Evidence
@@ -70,6 +76,10 @@ class PerceptionConfig(BaseModel):
     # default: on the simulated cell's replays it lifts agreement and latency but makes false
     # assertions the detector alone does not - README, live claims)
     slot_identity: Path | Literal[False] | None = False
+    # state_reliability.py: shrink the slot-identity state head's belief by its reliability from
+    # the frame's camera elevation. None: the file measured for the shipped classifier, when the
+    # shipped classifier runs; a path: that file; False: off.
+    state_reliability: Path | Literal[False] | None = None
     # roles.py, claims without a target: the workpiece origin (world), projected with the frame's
     # camera pose, is where their part belongs; None: such claims read presence only
     workpiece_origin: tuple[float, float, float] | None = (0.0, 0.0, 0.0)
@@ -96,6 +106,18 @@ def _reliability(
     if not shipped or (slot_identity is not None and not slot_identity.shipped):
         return None
     return shipped_identity_reliability(slot_identity=slot_identity is not None)
+
+
+def _state_reliability(
+    config: PerceptionConfig, slot_identity: SlotIdentityClassifier | None
+) -> StateReliability | None:
+    """The state reliability the pipeline applies (``PerceptionConfig.state_reliability``): by
+    default the file measured for the shipped classifier when it runs; nothing for other files."""
+    if config.state_reliability is False or slot_identity is None:
+        return None
+    if config.state_reliability is not None:
+        return load_state_reliability(config.state_reliability)
+    return shipped_state_reliability() if slot_identity.shipped else None
 
 
 def layout_embedding(
@@ -149,6 +171,7 @@ class PerceptionPipeline:
             None if self.config.slot_identity is False else slot_identity or _slot_identity(self.config)
         )
         self.reliability = _reliability(self.config, self.detector, self.slot_identity)
+        self.state_reliability = _state_reliability(self.config, self.slot_identity)
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
         self._covered: dict[str, int] = {}  # claim -> t_ns a later part was last seen on its target
@@ -214,16 +237,18 @@ class PerceptionPipeline:
         if t_ns < 0:
             raise PerceptionError("bad_timestamp", f"t_ns must be >= 0, got {t_ns}")
         dets = self.detector.detect(rgb) if detections is None else list(detections)
-        if self.slot_identity is not None:  # look-alikes re-read from crops of the frame
-            dets = self.slot_identity.refine(rgb, dets, self.detector.names)
-        tracks = []
-        if self.tracker is not None:
-            dets, tracks = self.tracker.update(dets)
-            dets = self.identity.update(dets, {t.track_id for t in tracks})  # identity along tracks
         if geometry is None:
             geometry = (
                 self.geometry.estimate(rgb, t_ns, depth) if self.geometry is not None else CameraGeometry()
             )
+        if self.slot_identity is not None:  # look-alikes re-read from crops of the frame
+            dets = self.slot_identity.refine(rgb, dets, self.detector.names)
+            if self.state_reliability is not None:
+                dets = shrink_states(dets, self.state_reliability, geometry.elevation_deg)
+        tracks = []
+        if self.tracker is not None:
+            dets, tracks = self.tracker.update(dets)
+            dets = self.identity.update(dets, {t.track_id for t in tracks})  # identity along tracks
         pairs = self._pairs if self.config.relations_for_claims_only else None
         relations = scene_relations(dets, depth=depth, pairs=pairs)
         wanted = list(claims) if claims is not None else [c.id for c in self.kb.claims]

@@ -73,6 +73,8 @@ class ReplayOptions(BaseModel):
     slot_identity: Path | Literal[False] | None = False
     # PerceptionConfig.identity_reliability: None the file measured for what runs, False off
     identity_reliability: Path | Literal[False] | None = None
+    # PerceptionConfig.state_reliability: None the file measured for the shipped classifier, False off
+    state_reliability: Path | Literal[False] | None = None
     speech: Literal["rerun", "recorded"] = "rerun"
     # the service's parser: the rules with the learned intent classifier (assistant.config.IntentSettings)
     intent_classifier: bool = True
@@ -191,12 +193,22 @@ def _evidence_source(
         tracker = tracker.model_copy(update={"identity_keep": options.identity_keep})
     if options.evidence == "detections":
         from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
+        from assistant.perception.state_reliability import (
+            load_state_reliability,
+            shipped_state_reliability,
+            shrink_states,
+        )
 
         names = {d.class_id: d.label for ev in rec.evidence.values() for d in ev.detections}
         identity = IdentityAccumulator(names, tracker.identity_keep)
         crops = None
         if options.slot_identity is not False:
             crops = SlotIdentityClassifier(SlotIdentityConfig(weights=options.slot_identity))
+        states = None
+        if crops is not None and options.state_reliability not in (None, False):
+            states = load_state_reliability(options.state_reliability)
+        elif crops is not None and options.state_reliability is None and crops.shipped:
+            states = shipped_state_reliability()
         # the recorded detections are the service's detector's; the shipped one's reliability applies
         reliability = None
         if options.identity_reliability not in (None, False):
@@ -216,6 +228,8 @@ def _evidence_source(
             dets = list(ev.detections)
             if crops is not None:  # idempotent: the same box gives the same crop and shares
                 dets = crops.refine(decode_jpeg(jpeg), dets, names)
+                if states is not None:
+                    dets = shrink_states(dets, states, ev.geometry.elevation_deg)
             dets = identity.update(dets, {t.track_id for t in ev.tracks})
             near = (
                 PerceptionConfig().slot_near_target
@@ -240,6 +254,7 @@ def _evidence_source(
         tracker=tracker,
         slot_identity=options.slot_identity,
         identity_reliability=options.identity_reliability,
+        state_reliability=options.state_reliability,
     )
     if options.slot_near_target is not None:
         config = config.model_copy(update={"slot_near_target": options.slot_near_target})
