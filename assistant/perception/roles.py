@@ -109,6 +109,7 @@ __all__ = [
 _UNOBSERVED = RoleEvidence(score=0.0, support=0.5)
 ANCHOR_MARGIN = 0.1  # the part's box grown by this share of its size still holds the workpiece origin
 FAR_NEAR = 0.35  # near-belief below which a detection is not in the target's slot
+FRAGMENT_INSIDE = 0.8  # share of a target-family box inside the target's that makes it a fragment of it
 SLOT_OVERLAP = 0.25  # share of a detection's box within the target's below which it is beside it, not on it
 # default target confidence from which an empty slot counts as seen empty (tuning seeds 110-119:
 # observable agreement 0.678 at 0.6, 0.695 at 0.45, 0.700 at 0.3, false support and contradiction
@@ -151,8 +152,31 @@ def _target(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
     """The target's detection: the most confident of its family, weighed by its crop's belief that
     it is in its own asserted state when a crop was read (``slot_state``): a look-alike housing
     lying on the table, read at 0.56 against the fixture's 0.52, had become the target a gear in
-    the fixture's housing was measured against ("it looks like gear on the wrong shaft")."""
-    return _best(dets, labels, key=lambda d: d.confidence * _looks_placed(d))
+    the fixture's housing was measured against ("it looks like gear on the wrong shaft").
+
+    Its box grows to cover the family's boxes that are fragments of the same object (at least
+    ``FRAGMENT_INSIDE`` of the smaller box inside the larger): a box of the housing's lower half,
+    read at 0.47 against the whole housing's 0.45, had left the small gear in its slot outside the
+    target, and the operator heard "it looks like gear on the wrong shaft" (random_1209)."""
+    allowed = set(labels)
+    best = _best(dets, allowed, key=lambda d: d.confidence * _looks_placed(d))
+    if best is None:
+        return None
+    box = best.box
+    for d in dets:
+        if d is not best and d.label in allowed and _fragment_of(d.box, best.box):
+            box = (min(box[0], d.box[0]), min(box[1], d.box[1]), max(box[2], d.box[2]), max(box[3], d.box[3]))
+    return best if box == best.box else best.model_copy(update={"box": box})
+
+
+def _fragment_of(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
+    """Whether one of two boxes lies mostly inside the other (``FRAGMENT_INSIDE`` of the smaller)."""
+    iw = min(a[2], b[2]) - max(a[0], b[0])
+    ih = min(a[3], b[3]) - max(a[1], b[1])
+    if iw <= 0 or ih <= 0:
+        return False
+    smaller = min((a[2] - a[0]) * (a[3] - a[1]), (b[2] - b[0]) * (b[3] - b[1]))
+    return smaller > 0 and iw * ih >= FRAGMENT_INSIDE * smaller
 
 
 def _slot(

@@ -311,3 +311,20 @@ def test_a_slot_is_seen_empty_only_on_a_target_seen_clearly() -> None:
     assert slot_occupied(KB, "large_gear_inserted", [glimpsed, inside]) is True
     assert slot_occupied(KB, "large_gear_inserted", [HOUSING]) is False
     assert slot_occupied(KB, "large_gear_inserted", [glimpsed], min_target=0.1) is False
+
+
+def test_a_fragment_box_of_the_target_does_not_move_the_slot_out_of_it() -> None:
+    # the housing's lower half read a little more surely than the whole housing (random_1209)
+    lower_half = Detection(label="housing_t5", class_id=0, box=(100, 140, 220, 170), confidence=0.95)
+    gear = _gear("large_gear_t3", (150, 105, 190, 135), 0.9)  # in its slot, above the lower half
+    whole = claim_role_evidence(KB, "large_gear_inserted", [HOUSING, gear], slot_near_target=True)
+    both = claim_role_evidence(KB, "large_gear_inserted", [lower_half, HOUSING, gear], slot_near_target=True)
+    alone = claim_role_evidence(KB, "large_gear_inserted", [lower_half, gear], slot_near_target=True)
+    assert slot_occupied(KB, "large_gear_inserted", [lower_half, HOUSING, gear]) is True
+    for role in ("insertion", "containment"):
+        assert both.roles[role].support == pytest.approx(whole.roles[role].support)
+        assert both.roles[role].support > alone.roles[role].support  # the half alone misses the slot
+    # a look-alike beside the target, overlapping it a little, is not a fragment of it
+    beside = Detection(label="housing_t6", class_id=1, box=(200, 100, 320, 170), confidence=0.99)
+    far = claim_role_evidence(KB, "large_gear_inserted", [beside, HOUSING, gear], slot_near_target=True)
+    assert far.roles["insertion"].support < whole.roles["insertion"].support
