@@ -106,10 +106,13 @@ class VisionSettings(_Section):
     # Frames of up to this many sessions go through the detector in one call (assistant.vision).
     max_batch: int = Field(default=8, ge=1, le=64)
     # Look-alike identity and slot state re-read from crops of the frame as streamed
-    # (assistant.perception.slot_identity); weights None -> the shipped classifier. Off by default:
-    # on the simulated cell it lifts agreement and latency but makes false assertions the detector
-    # alone does not (README, live claims).
-    slot_identity: bool = False
+    # (assistant.perception.slot_identity, its state reading shrunk by its reliability from the
+    # camera's elevation: assistant.perception.state_reliability); weights None -> the shipped
+    # classifier. On by default since the state reliability: on the simulated cell's replays it
+    # lifts observable agreement by 0.10 and cuts state latency p50 from 3.1 s to 0.6 s with no
+    # false support or false assertion (README, live claims); off, a lid resting with a gap seen
+    # from above had read seated.
+    slot_identity: bool = True
     slot_identity_weights: str | None = None
 
 

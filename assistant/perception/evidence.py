@@ -73,8 +73,8 @@ class PerceptionConfig(BaseModel):
     identity_reliability: Path | Literal[False] | None = None
     # slot_identity.py: re-read the within-family identity of look-alike detections from crops of
     # the frame as streamed. None: the shipped classifier; a path: that file; False: off (the
-    # default: on the simulated cell's replays it lifts agreement and latency but makes false
-    # assertions the detector alone does not - README, live claims)
+    # library's default, kept for the robot-side evaluations measured without it; the service
+    # turns it on, ``assistant.config.VisionSettings.slot_identity``)
     slot_identity: Path | Literal[False] | None = False
     # state_reliability.py: shrink the slot-identity state head's belief by its reliability from
     # the frame's camera elevation. None: the file measured for the shipped classifier, when the

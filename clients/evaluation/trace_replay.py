@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from assistant.reasoning import ReasoningConfig, ReasoningEngine
 from assistant.speech.intents import IntentParser
@@ -55,7 +55,7 @@ class ReplayOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    reasoning: ReasoningConfig = Field(default_factory=ReasoningConfig.live)
+    reasoning: ReasoningConfig = Field(default_factory=ReasoningConfig.live)  # see _service_point
     weights: Path | None = None  # detector weights; None: the shipped student
     imgsz: int = Field(default=320, ge=64)
     conf: float = Field(default=0.10, ge=0.0, le=1.0)
@@ -67,10 +67,11 @@ class ReplayOptions(BaseModel):
     absence_weight: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
     absence_min_target: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
-    # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one, False off
-    # (the service's default); with ``evidence: detections`` it re-reads the recorded look-alike
-    # detections on the frames
-    slot_identity: Path | Literal[False] | None = False
+    # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one (the
+    # service's default), False off; with ``evidence: detections`` it re-reads the recorded
+    # look-alike detections on the frames. With the crops, and unless given, ``reasoning`` and
+    # ``identity_keep`` take the service's crops point (``_service_point``).
+    slot_identity: Path | Literal[False] | None = None
     # PerceptionConfig.identity_reliability: None the file measured for what runs, False off
     identity_reliability: Path | Literal[False] | None = None
     # PerceptionConfig.state_reliability: None the file measured for the shipped classifier, False off
@@ -79,6 +80,23 @@ class ReplayOptions(BaseModel):
     # the service's parser: the rules with the learned intent classifier (assistant.config.IntentSettings)
     intent_classifier: bool = True
     intent_head: Path | None = None  # None: the shipped head
+
+    @model_validator(mode="before")
+    @classmethod
+    def _service_point(cls, data: object) -> object:
+        """With the crops on, the service runs ``ReasoningConfig.live_with_slot_identity`` and keeps
+        identity along tracks at ``SLOT_IDENTITY_KEEP`` (``assistant.vision``); a replay does the
+        same unless the file says otherwise, so that a replay without a config is the service."""
+        if not isinstance(data, dict) or data.get("slot_identity", None) is False:
+            return data
+        from assistant.vision import SLOT_IDENTITY_KEEP
+
+        data = dict(data)
+        if "reasoning" not in data:
+            data["reasoning"] = ReasoningConfig.live_with_slot_identity()
+        if data.get("identity_keep") is None:
+            data["identity_keep"] = SLOT_IDENTITY_KEEP
+        return data
 
 
 @dataclass

@@ -93,8 +93,8 @@ def test_waiting_frames_of_four_sessions_run_in_one_detector_call(analyzer: Fram
     for (_session, jpeg, _pose), ev in zip(requests, results, strict=True):
         assert isinstance(ev, Evidence) and ev.geometry.source == "known"
         rgb = decode_jpeg(jpeg)
-        alone = analyzer.detector.detect(rgb)
-        assert analyzer.slot_identity is None  # the service's default: the detector's identity alone
+        assert analyzer.slot_identity is not None  # the service's default: crops re-read look-alikes
+        alone = analyzer.slot_identity.refine(rgb, analyzer.detector.detect(rgb), analyzer.detector.names)
         assert [d.label for d in ev.detections] == [d.label for d in alone]
         for a, b in zip(ev.detections, alone, strict=True):
             assert a.box == pytest.approx(b.box, abs=1e-2)
@@ -161,12 +161,14 @@ def test_the_crops_bring_their_own_operating_point() -> None:
 
     kb = load_kb(shipped_task("gearbox"))
     on = FrameAnalyzer.build(kb, VisionSettings(slot_identity=True))
-    off = FrameAnalyzer.build(kb, VisionSettings())
+    off = FrameAnalyzer.build(kb, VisionSettings(slot_identity=False))
     assert on.config.tracker.identity_keep == 0.8 and off.config.tracker.identity_keep == 0.0
-    crops = _reasoning_config(ServiceConfig(vision=VisionSettings(slot_identity=True)))
+    assert VisionSettings().slot_identity  # the service's default
+    crops = _reasoning_config(ServiceConfig())
     assert crops == ReasoningConfig.live_with_slot_identity() and crops.hysteresis.support_frames == 6
     assert crops.verifier == ReasoningConfig.live().verifier  # only the hysteresis differs
-    assert _reasoning_config(ServiceConfig()).hysteresis.support_frames == 3
+    plain = ServiceConfig(vision=VisionSettings(slot_identity=False))
+    assert _reasoning_config(plain).hysteresis.support_frames == 3
     no_vision = ServiceConfig(vision=VisionSettings(enabled=False, slot_identity=True))
     assert _reasoning_config(no_vision) == ReasoningConfig.live()
     robot = ServiceConfig(reasoning_preset="robot_evaluation", vision=VisionSettings(slot_identity=True))

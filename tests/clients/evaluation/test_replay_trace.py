@@ -90,3 +90,19 @@ def test_replay_trace_usage_errors_are_one_line(tmp_path: Path) -> None:
     result = CliRunner().invoke(app, ["replay", "trace", str(bad), "-o", str(tmp_path / "y.mcap"),
                                       "--config", str(cfg)])  # fmt: skip
     assert result.exit_code == 2 and "tau_support" in result.output
+
+
+def test_a_replay_without_a_config_runs_the_services_point() -> None:
+    from assistant.reasoning import ReasoningConfig
+    from assistant.vision import SLOT_IDENTITY_KEEP
+    from clients.evaluation.trace_replay import ReplayOptions
+
+    default = ReplayOptions()  # the service's default: crops on, with their own operating point
+    assert default.slot_identity is None and default.identity_keep == SLOT_IDENTITY_KEEP
+    assert default.reasoning == ReasoningConfig.live_with_slot_identity()
+    off = ReplayOptions(slot_identity=False)
+    assert off.identity_keep is None and off.reasoning == ReasoningConfig.live()
+    given = ReplayOptions.model_validate(
+        {"reasoning": ReasoningConfig.live().model_dump(), "identity_keep": 0.5}
+    )
+    assert given.reasoning == ReasoningConfig.live() and given.identity_keep == 0.5  # a file's choice stands
