@@ -18,10 +18,17 @@ filled before and are coming back into view (a hand carrying the large gear over
 hidden the small gear seated since the start; both slots then read filled on one frame, and "no,
 not too long" about the wrong large gear just put in went to the small gear: random_1109 of the
 simulated cell, a false contradiction on 40 % of its claim-frames).
+
+Each claim keeps its last ``history`` arrivals, not only the latest: the words are resolved when
+their transcript is final, a second or two after the operator began, and an arrival in between
+(the same gear read in and out of its slot) had hidden the one before the words, so "no, that is
+wrong" about the wrong large gear just put in answered the earlier "is the small gear in?"
+(random_1300 of the simulated cell).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 
 from protocols import ClaimEvidence
@@ -32,13 +39,18 @@ __all__ = ["SlotArrivals"]
 class SlotArrivals:
     """Per claim: consecutive empty frames and the time of the latest arrival (session clock, s)."""
 
-    def __init__(self, empty_frames: int = 3, slots: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self, empty_frames: int = 3, slots: Mapping[str, str] | None = None, history: int = 16
+    ) -> None:
         if empty_frames < 1:
             raise ValueError(f"empty_frames must be >= 1, got {empty_frames}")
+        if history < 1:
+            raise ValueError(f"history must be >= 1, got {history}")
         self.empty_frames = empty_frames
+        self.history = history
         self.slots = dict(slots or {})  # claim -> its slot (claims without an entry: a slot each)
         self._empty: dict[str, int] = {}
-        self._arrived: dict[str, float] = {}
+        self._arrived: dict[str, deque[float]] = {}  # claim -> its last ``history`` arrival times
         self._seen_filled: set[str] = set()  # slots seen occupied at some frame
 
     def update(self, claims: Mapping[str, ClaimEvidence], t: float) -> None:
@@ -60,15 +72,17 @@ class SlotArrivals:
         if len(filling) == 1:  # one slot filled: a part put in place
             for cid in now:
                 if self.slots.get(cid, cid) in filling:
-                    self._arrived[cid] = t
+                    self._arrived.setdefault(cid, deque(maxlen=self.history)).append(t)
         self._seen_filled |= {self.slots.get(cid, cid) for cid, ev in claims.items() if ev.slot_occupied}
 
     def latest(self, ref: float, window_s: float, among: set[str] | None = None) -> str | None:
         """The claim whose part arrived last, at most ``window_s`` before ``ref`` (and not after it)."""
         recent = [
             (t, cid)
-            for cid, t in self._arrived.items()
-            if ref - window_s <= t <= ref and (among is None or cid in among)
+            for cid, times in self._arrived.items()
+            if among is None or cid in among
+            for t in times
+            if ref - window_s <= t <= ref
         ]
         return max(recent)[1] if recent else None
 

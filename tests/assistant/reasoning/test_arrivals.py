@@ -83,3 +83,17 @@ def test_of_two_slots_filling_together_the_one_never_filled_before_is_the_arriva
             0.1 * i,
         )
     assert b.latest(1.0, 6.0) is None
+
+
+def test_an_arrival_after_the_words_began_does_not_hide_the_one_before() -> None:
+    # the words are resolved when their transcript is final; the gear read out of its slot and
+    # back in the meantime must not hide the arrival before they began (random_1300)
+    a = SlotArrivals(empty_frames=2)
+    _feed(a, [False, False, True, True, False, False, True])  # arrivals at 0.2 s and 0.6 s
+    assert a.latest(0.4, 6.0) == "c"  # the operator began at 0.4 s: the first one
+    assert a.latest(0.5, 0.1) is None  # 0.3 s before: outside a 0.1 s window
+    b = SlotArrivals(empty_frames=1, history=1)  # keeping only the latest, as before
+    _feed(b, [False, True, False, True])
+    assert b.latest(0.2, 6.0) is None
+    with pytest.raises(ValueError, match="history"):
+        SlotArrivals(history=0)
