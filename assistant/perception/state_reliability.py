@@ -30,13 +30,13 @@ cost 0.03 observable agreement with no false support removed (seeds 1200-1209, r
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from protocols import Detection
+from protocols.datafile import DataFileError, load_model
 
 __all__ = [
     "FamilyStateReliability",
@@ -114,17 +114,11 @@ class StateReliability(BaseModel):
 
 
 def load_state_reliability(path: str | Path) -> StateReliability:
-    p = Path(path)
+    """The file at ``path``; a missing, unreadable or invalid one is one line naming it and the field."""
     try:
-        return StateReliability.model_validate(json.loads(p.read_text()))
-    except FileNotFoundError:
-        raise StateReliabilityError(f"{p}: no such state reliability file") from None
-    except json.JSONDecodeError as exc:
-        raise StateReliabilityError(f"{p}: not JSON ({exc.msg}, line {exc.lineno})") from None
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(x) for x in first["loc"]) or "top level"
-        raise StateReliabilityError(f"{p}: {where}: {first['msg']}") from None
+        return load_model(path, StateReliability)
+    except DataFileError as exc:
+        raise StateReliabilityError(str(exc.errors[0])) from None
 
 
 def shipped_state_reliability() -> StateReliability | None:

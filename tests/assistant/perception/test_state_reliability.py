@@ -52,11 +52,11 @@ def test_shrink_states_touches_only_crops_that_read_a_state() -> None:
 
 
 def test_files_fail_with_one_line_naming_the_file(tmp_path: Path) -> None:
-    with pytest.raises(StateReliabilityError, match="no such state reliability file"):
+    with pytest.raises(StateReliabilityError, match="cannot read file"):
         load_state_reliability(tmp_path / "missing.json")
     bad = tmp_path / "bad.json"
     bad.write_text("[1, 2")
-    with pytest.raises(StateReliabilityError, match="not JSON") as exc:
+    with pytest.raises(StateReliabilityError, match="malformed JSON") as exc:
         load_state_reliability(bad)
     assert "\n" not in str(exc.value) and str(bad) in str(exc.value)
     short = tmp_path / "short.json"
