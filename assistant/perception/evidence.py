@@ -35,12 +35,7 @@ from assistant.perception.roles import (
 )
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
-from assistant.perception.state_reliability import (
-    StateReliability,
-    load_state_reliability,
-    shipped_state_reliability,
-    shrink_states,
-)
+from assistant.perception.state_reliability import resolve_state_reliability, shrink_states
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
 from kb import TaskKB
 from protocols import CameraGeometry, Detection, Evidence
@@ -108,18 +103,6 @@ def _reliability(
     return shipped_identity_reliability(slot_identity=slot_identity is not None)
 
 
-def _state_reliability(
-    config: PerceptionConfig, slot_identity: SlotIdentityClassifier | None
-) -> StateReliability | None:
-    """The state reliability the pipeline applies (``PerceptionConfig.state_reliability``): by
-    default the file measured for the shipped classifier when it runs; nothing for other files."""
-    if config.state_reliability is False or slot_identity is None:
-        return None
-    if config.state_reliability is not None:
-        return load_state_reliability(config.state_reliability)
-    return shipped_state_reliability() if slot_identity.shipped else None
-
-
 def layout_embedding(
     detections: Iterable[Detection], names: dict[int, str], width: int, height: int
 ) -> list[float]:
@@ -171,7 +154,10 @@ class PerceptionPipeline:
             None if self.config.slot_identity is False else slot_identity or _slot_identity(self.config)
         )
         self.reliability = _reliability(self.config, self.detector, self.slot_identity)
-        self.state_reliability = _state_reliability(self.config, self.slot_identity)
+        crops = self.slot_identity
+        self.state_reliability = resolve_state_reliability(
+            self.config.state_reliability, None if crops is None else crops.shipped
+        )
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
         self._covered: dict[str, int] = {}  # claim -> t_ns a later part was last seen on its target

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -43,6 +44,7 @@ __all__ = [
     "StateReliability",
     "StateReliabilityError",
     "load_state_reliability",
+    "resolve_state_reliability",
     "shipped_state_reliability",
     "shrink_states",
 ]
@@ -124,6 +126,19 @@ def load_state_reliability(path: str | Path) -> StateReliability:
 def shipped_state_reliability() -> StateReliability | None:
     """The reliability measured for the shipped slot-identity classifier (None when none is shipped)."""
     return load_state_reliability(_SHIPPED) if _SHIPPED.exists() else None
+
+
+def resolve_state_reliability(
+    setting: Path | Literal[False] | None, classifier_shipped: bool | None
+) -> StateReliability | None:
+    """The state reliability to apply (``PerceptionConfig.state_reliability``): False off; a path
+    that file; None the file measured for the shipped classifier when it runs, nothing for another
+    classifier (the file does not describe it). ``classifier_shipped`` None: no classifier runs."""
+    if setting is False or classifier_shipped is None:
+        return None
+    if setting is not None:
+        return load_state_reliability(setting)
+    return shipped_state_reliability() if classifier_shipped else None
 
 
 def shrink_states(

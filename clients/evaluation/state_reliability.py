@@ -83,10 +83,9 @@ def measure_state_reliability(
 ) -> StateReliability:
     m = classifier.model
     family_of = {p: i for i, fam in enumerate(m.families) for p in fam}
-    n_bands = StateReliability(band_deg=settings.band_deg).n_bands
+    probe = StateReliability(band_deg=settings.band_deg)  # the bands, before anything is measured
     # tally[family][band] = [asserted right, asserted seen, other right, other seen]
-    tally = {i: np.zeros((n_bands, 4), dtype=np.int64) for i, s in enumerate(m.states) if s is not None}
-    probe = StateReliability(band_deg=settings.band_deg)
+    tally = {i: np.zeros((probe.n_bands, 4), dtype=np.int64) for i, s in enumerate(m.states) if s is not None}
     for folder in folders:
         for row, frame in _frames(folder, settings.frame_step):
             items = []

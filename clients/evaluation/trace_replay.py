@@ -211,22 +211,15 @@ def _evidence_source(
         tracker = tracker.model_copy(update={"identity_keep": options.identity_keep})
     if options.evidence == "detections":
         from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
-        from assistant.perception.state_reliability import (
-            load_state_reliability,
-            shipped_state_reliability,
-            shrink_states,
-        )
+        from assistant.perception.state_reliability import resolve_state_reliability, shrink_states
 
         names = {d.class_id: d.label for ev in rec.evidence.values() for d in ev.detections}
         identity = IdentityAccumulator(names, tracker.identity_keep)
         crops = None
         if options.slot_identity is not False:
             crops = SlotIdentityClassifier(SlotIdentityConfig(weights=options.slot_identity))
-        states = None
-        if crops is not None and options.state_reliability not in (None, False):
-            states = load_state_reliability(options.state_reliability)
-        elif crops is not None and options.state_reliability is None and crops.shipped:
-            states = shipped_state_reliability()
+        shipped = None if crops is None else crops.shipped
+        states = resolve_state_reliability(options.state_reliability, shipped)
         # the recorded detections are the service's detector's; the shipped one's reliability applies
         reliability = None
         if options.identity_reliability not in (None, False):
