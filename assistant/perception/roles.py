@@ -170,13 +170,9 @@ def _target(dets: list[Detection], labels: Iterable[str]) -> Detection | None:
 
 
 def _fragment_of(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
-    """Whether one of two boxes lies mostly inside the other (``FRAGMENT_INSIDE`` of the smaller)."""
-    iw = min(a[2], b[2]) - max(a[0], b[0])
-    ih = min(a[3], b[3]) - max(a[1], b[1])
-    if iw <= 0 or ih <= 0:
-        return False
-    smaller = min((a[2] - a[0]) * (a[3] - a[1]), (b[2] - b[0]) * (b[3] - b[1]))
-    return smaller > 0 and iw * ih >= FRAGMENT_INSIDE * smaller
+    """Whether one of two boxes lies mostly inside the other: the scene graph's ``inside`` either
+    way round reaches ``FRAGMENT_INSIDE`` (the share of the smaller box within the larger)."""
+    return max(relation_scores(a, b)["inside"], relation_scores(b, a)["inside"]) >= FRAGMENT_INSIDE
 
 
 def _slot(
