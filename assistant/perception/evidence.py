@@ -28,6 +28,7 @@ from assistant.perception.identity_reliability import (
 )
 from assistant.perception.roles import (
     ABSENCE_MIN_TARGET,
+    TARGET_FULL,
     Absence,
     claim_role_evidence,
     covered_by_later_part,
@@ -62,6 +63,9 @@ class PerceptionConfig(BaseModel):
     absence_weight: float = Field(default=1.0, ge=0.0, le=1.0)
     absence_memory_s: float | None = Field(default=3.0, ge=0.0)
     absence_min_target: float = Field(default=ABSENCE_MIN_TARGET, ge=0.0, le=1.0)  # a target seen this surely
+    # roles.py, the target's confidence: a target detected from this confidence on counts as surely
+    # seen in its part's relation cues and its absence cue (1.0: the raw confidence)
+    target_full: float = Field(default=TARGET_FULL, gt=0.0, le=1.0)
     # identity_reliability.py: shrink the identity shares of look-alikes the detector cannot tell
     # apart in a slot. None: the file measured for the shipped student, when the shipped student
     # runs (other weights are not described by it); a path: that file; False: off.
@@ -251,7 +255,7 @@ class PerceptionPipeline:
             occupied = slot_occupied(self.kb, cid, [*dets, *hidden], self.config.absence_min_target)
             ev = claim_role_evidence(
                 self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns),
-                reliability=self.reliability, anchor=anchor,
+                reliability=self.reliability, anchor=anchor, target_full=self.config.target_full,
             )  # fmt: skip
             claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
         h, w = rgb.shape[:2]

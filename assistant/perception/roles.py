@@ -58,7 +58,8 @@ in its slot is evidence that the part is not there - the housing with no cover o
 cover is not seated, which the frame decides as surely as a cover seen on the table. Unless the
 caller says the part was in its slot a moment ago (``Absence.recent``: it may be hidden behind a
 hand, not gone - occlusion must give insufficient, never contradicted), the relation roles are observed against the claim: score =
-``Absence.weight`` x the target's confidence, support 0 (a gap role: the rim shows no seated part).
+``Absence.weight`` x how surely the target is seen (below), support 0 (a gap role: the rim shows no
+seated part).
 Identity roles stay unobserved: nothing in the slot says nothing about who would be in it. A part
 that a later step puts on the same target, seen near it, may hide the slot (a seated cover hides the
 gears under it): then there is no absence cue, nor while the caller says such a part was seen on
@@ -68,6 +69,20 @@ inserted under it - random_1208 of the simulated cell). Near is enough here, wit
 a cover held in front of the housing hides the gears from the camera while its box lies mostly
 beside the housing's (tried with the overlap rule on seeds 500-509: "it does not look like the
 small gear is fully inserted" about an inserted gear).
+
+The target's confidence: how surely the target is seen is its detection confidence over
+``TARGET_FULL`` (0.5), at most 1; it caps the score of the part's relation cues and is the absence
+cue's score. The detector's confidence in the housing is low on many clear views (0.3-0.5 on a third
+of the frames that decide an absent part), and with the raw confidence as the score the empty
+housing, or the inserted gear in it, stayed "can't tell" (g+ and g- below 0.35 / 0.45) on views that
+decide it. The cue is reliable there: replayed, with its score at 0.3-0.4 the claim was true on
+3.0 % of the cover's frames and 0.7 % / 0 % of the small / large gear's, from 0.4 on at most 1.7 %.
+Chosen on replays of seeds 1000-1009 and 1100-1109 with the crops on: observable agreement
+0.782 -> 0.806 and 0.766 -> 0.783, state latency p50 1.5 -> 0.85 s and 0.6 -> 0.55 s, false support
+and false assertions unchanged (0), false contradiction 0.005 -> 0.005 and 0.0046 -> 0.0054. The
+absence cue alone (the relation cues on the raw confidence) gave 0.801 and 0.779. Tried and dropped:
+letting a part's detection below 0.2 leave its slot empty (0.804 / 0.782, but the operator heard
+"it does not look like the small gear is fully inserted" about an inserted gear seen at 0.1).
 
 A slot is seen empty (``slot_occupied`` False) only on a target seen from ``ABSENCE_MIN_TARGET``,
 as the absence cue: below it, with nothing on it, the slot is not seen (None). A housing glimpsed
@@ -98,6 +113,7 @@ from protocols import ClaimEvidence, Detection, RoleEvidence, TrackState
 
 __all__ = [
     "ABSENCE_MIN_TARGET",
+    "TARGET_FULL",
     "Absence",
     "claim_role_evidence",
     "claim_slot",
@@ -115,6 +131,9 @@ SLOT_OVERLAP = 0.25  # share of a detection's box within the target's below whic
 # observable agreement 0.678 at 0.6, 0.695 at 0.45, 0.700 at 0.3, false support and contradiction
 # unchanged; a faint target gives a faint cue, score = weight x confidence)
 ABSENCE_MIN_TARGET = 0.3
+# target confidence from which the target counts as surely seen (module docstring: the target's
+# confidence; chosen on replays of seeds 1000-1109)
+TARGET_FULL = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -124,6 +143,11 @@ class Absence:
     weight: float = 1.0
     recent: bool = False  # the part was near the target a moment ago: hidden, not known absent
     min_target: float = ABSENCE_MIN_TARGET  # target confidence from which the slot counts as seen
+
+
+def _seen(target: Detection, full: float) -> float:
+    """How surely the target is seen: its confidence over ``full``, at most 1."""
+    return min(1.0, target.confidence / full)
 
 
 def part_family(kb: TaskKB, part_id: str) -> list[str]:
@@ -327,9 +351,11 @@ def claim_role_evidence(
     absence: Absence | None = None,
     reliability: IdentityReliability | None = None,
     anchor: tuple[float, float] | None = None,
+    target_full: float = TARGET_FULL,
 ) -> ClaimEvidence:
     """Role evidence for every role of one claim; ``reliability`` shrinks the identity shares of a
-    look-alike family the detector cannot tell apart (``identity_reliability``)."""
+    look-alike family the detector cannot tell apart (``identity_reliability``); a target detected
+    from ``target_full`` on counts as surely seen (module docstring: the target's confidence)."""
     claim = kb.claim(claim_id)
     part = claim.entities.get("part")
     target = claim.entities.get("target")
@@ -350,7 +376,7 @@ def claim_role_evidence(
         and (slot is None or far)
         and not _covered(kb, claim_id, detections, tgt)
     ):
-        empty = RoleEvidence(score=_clip(absence.weight * tgt.confidence), support=0.0)
+        empty = RoleEvidence(score=_clip(absence.weight * _seen(tgt, target_full)), support=0.0)
         for role in claim.roles():
             cue = kb.role_cues.get(role)
             relation = cue is not None and cue not in ("identity", "identity_margin", "presence")
@@ -397,7 +423,7 @@ def claim_role_evidence(
             # look-alike beside the housing, told apart by its crop): its relation cues count as much
             # as they concern the slot
             weight = own if far else (max(own, support) if slot.slot_state is not None else 1.0)
-            score = _clip(min(conf, tgt.confidence) * weight)
+            score = _clip(min(conf, _seen(tgt, target_full)) * weight)
             roles[role] = _state_capped(score, support, state, far)
     return ClaimEvidence(roles=roles)
 

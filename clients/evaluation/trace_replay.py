@@ -67,6 +67,7 @@ class ReplayOptions(BaseModel):
     absence_weight: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
     absence_min_target: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
+    target_full: float | None = Field(default=None, gt=0.0, le=1.0)  # None: the perception default
     # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one (the
     # service's default), False off; with ``evidence: detections`` it re-reads the recorded
     # look-alike detections on the frames. With the crops, and unless given, ``reasoning`` and
@@ -247,8 +248,11 @@ def _evidence_source(
                 if options.slot_near_target is None
                 else options.slot_near_target
             )
+            full = PerceptionConfig().target_full if options.target_full is None else options.target_full
             claims = {
-                c.id: claim_role_evidence(kb, c.id, dets, slot_near_target=near, reliability=reliability)
+                c.id: claim_role_evidence(
+                    kb, c.id, dets, slot_near_target=near, reliability=reliability, target_full=full
+                )
                 for c in kb.claims
             }
             yield t_ns, jpeg, ev.model_copy(update={"claims": claims, "detections": dets})
@@ -275,6 +279,8 @@ def _evidence_source(
         config = config.model_copy(update={"absence_memory_s": options.absence_memory_s})
     if options.absence_min_target is not None:
         config = config.model_copy(update={"absence_min_target": options.absence_min_target})
+    if options.target_full is not None:
+        config = config.model_copy(update={"target_full": options.target_full})
     provider = KnownPoseProvider(intrinsics=rec.info.intrinsics if rec.info is not None else None)
     pipeline = PerceptionPipeline(kb, config, provider, Detector(options.weights, det_cfg))
     pose_times = [p.t_ns for p in rec.poses]

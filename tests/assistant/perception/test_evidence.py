@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from assistant.perception import KnownPoseProvider, ObjectFrame, PerceptionError, PerceptionPipeline
+from assistant.perception import (
+    KnownPoseProvider,
+    ObjectFrame,
+    PerceptionConfig,
+    PerceptionError,
+    PerceptionPipeline,
+)
 from kb import load_kb, shipped_task
 from protocols import Evidence, decode_model
 from tests.assistant.perception.rendered import render
@@ -66,11 +72,16 @@ def test_identity_support_follows_the_part_identity(pipe: PerceptionPipeline) ->
     assert right[1] > twin[1]
 
 
-def test_an_absent_part_is_less_observed_than_a_present_one(pipe: PerceptionPipeline) -> None:
+def test_an_empty_target_speaks_against_the_claim_a_seated_part_for_it(pipe: PerceptionPipeline) -> None:
+    """With the absence cue the empty housing is observed too (against the claim, roles.py); without
+    it an absent part is less observed than a present one."""
     claim, role = "cover_seated", "gap_visibility"
     absent = _support(pipe, {"housing_t5": "placed"}, claim, role)
     seated = _support(pipe, {"housing_t5": "placed", "cover_t5": "seated"}, claim, role)
-    assert seated[0] > absent[0]
+    assert seated[0] > 0.2 and absent[0] > 0.2  # both observed
+    assert seated[1] > absent[1] + 0.2
+    no_cue = PerceptionPipeline(KB, PerceptionConfig(absence_weight=0.0))
+    assert _support(no_cue, {"housing_t5": "placed"}, claim, role)[0] < seated[0]
 
 
 def test_bad_claims_and_timestamps_are_typed_errors(pipe: PerceptionPipeline) -> None:

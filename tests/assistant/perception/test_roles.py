@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from assistant.perception import claim_role_evidence, part_family
-from assistant.perception.roles import Absence, claim_slot, slot_occupied
+from assistant.perception.roles import TARGET_FULL, Absence, claim_slot, slot_occupied
 from kb import load_kb, shipped_task
 from protocols import Detection
 
@@ -48,6 +48,20 @@ def test_relation_roles_follow_the_state() -> None:
     for role in ("insertion", "containment"):
         assert inserted.roles[role].support > on_table.roles[role].support
         assert inserted.roles[role].score > 0.5 and on_table.roles[role].score > 0.5  # both observed
+
+
+def test_a_target_detected_from_target_full_on_counts_as_surely_seen() -> None:
+    """The relation cues' score is capped by how surely the target is seen: its confidence over
+    TARGET_FULL, at most 1 (``target_full=1``: the raw confidence, the earlier rule)."""
+    gear = _gear("large_gear_t3", (150, 110, 200, 140), 0.9, conf=0.9)
+    for conf in (0.3, 0.45, 0.9):
+        housing = HOUSING.model_copy(update={"confidence": conf})
+        ev = claim_role_evidence(KB, "large_gear_inserted", [housing, gear])
+        raw = claim_role_evidence(KB, "large_gear_inserted", [housing, gear], target_full=1.0)
+        for role in ("insertion", "containment"):
+            assert ev.roles[role].score == pytest.approx(min(0.9, conf / TARGET_FULL))
+            assert raw.roles[role].score == pytest.approx(min(0.9, conf))
+            assert ev.roles[role].support == raw.roles[role].support  # how much it favours: unchanged
 
 
 def test_gap_role_speaks_against_seating_when_a_gap_is_visible() -> None:
@@ -114,18 +128,21 @@ def test_a_clearly_seen_empty_slot_observes_the_relation_roles_against_the_claim
         ev = empty.roles[role]
         if KB.role_cues[role] in ("identity", "identity_margin"):
             assert ev.score == 0.0  # nothing in the slot says nothing about who would be in it
-        else:
-            assert ev.score == HOUSING.confidence and ev.support == 0.0
+        else:  # a housing seen at 0.9 is seen surely (from TARGET_FULL on)
+            assert ev.score == 1.0 and ev.support == 0.0
     # the same frame without the cue, or with the part seen in its slot a moment ago (hidden, not
     # gone), or with a faint target: nothing is observed
     for absence, target in ((None, HOUSING), (Absence(recent=True), HOUSING),
                             (Absence(), HOUSING.model_copy(update={"confidence": 0.25}))):  # fmt: skip
         ev = claim_role_evidence(KB, claim.id, [target], slot_near_target=True, absence=absence)
         assert all(r.score == 0.0 for r in ev.roles.values())
-    # a target seen at 0.4 counts from the default 0.3 on, not from a stricter 0.6; its cue is weak
+    # a target seen at 0.4 counts from the default 0.3 on, not from a stricter 0.6; its cue is
+    # 0.4 / TARGET_FULL, or the raw confidence with target_full 1
     dim = HOUSING.model_copy(update={"confidence": 0.4})
     ev = claim_role_evidence(KB, claim.id, [dim], slot_near_target=True, absence=Absence())
-    assert max(r.score for r in ev.roles.values()) == pytest.approx(0.4)
+    assert max(r.score for r in ev.roles.values()) == pytest.approx(0.4 / TARGET_FULL)
+    raw = claim_role_evidence(KB, claim.id, [dim], slot_near_target=True, absence=Absence(), target_full=1.0)
+    assert max(r.score for r in raw.roles.values()) == pytest.approx(0.4)
     strict = claim_role_evidence(KB, claim.id, [dim], slot_near_target=True, absence=Absence(min_target=0.6))
     assert all(r.score == 0.0 for r in strict.roles.values())
 
@@ -234,7 +251,7 @@ def test_a_part_beside_its_target_is_not_in_its_slot() -> None:
         slot_near_target=True, absence=Absence(),
     )  # fmt: skip
     assert absent.roles["containment"].support == 0.0
-    assert absent.roles["containment"].score == pytest.approx(HOUSING.confidence)
+    assert absent.roles["containment"].score == pytest.approx(min(1.0, HOUSING.confidence / TARGET_FULL))
     assert absent.roles["identity_disambiguation"].score == 0.0  # says nothing about who would be in it
 
 
