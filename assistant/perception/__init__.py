@@ -15,13 +15,14 @@ from assistant.perception.geometry import (
     object_angles,
 )
 from assistant.perception.metrics import DetectorMetrics, FrameResult, GroundTruth, box_iou, evaluate_frames
-from assistant.perception.roles import Absence, claim_role_evidence, part_family
+from assistant.perception.roles import TARGET_FULL, Absence, claim_role_evidence, part_family
 from assistant.perception.scene_graph import PREDICATES, relation_scores, scene_relations
 from assistant.perception.tracking import Tracker, TrackerConfig
 
 __all__ = [
     "DEFAULT_WEIGHTS",
     "PREDICATES",
+    "TARGET_FULL",
     "Absence",
     "ArucoMarker",
     "ArucoPoseProvider",

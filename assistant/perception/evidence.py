@@ -165,6 +165,7 @@ class PerceptionPipeline:
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
         self._covered: dict[str, int] = {}  # claim -> t_ns a later part was last seen on its target
+        self._filled: set[str] = set()  # claims whose slot was seen filled (and not emptied since)
         self._pairs: list[tuple[str, str]] = []
         for c in kb.claims:
             part, target = c.entities.get("part"), c.entities.get("target")
@@ -177,6 +178,7 @@ class PerceptionPipeline:
         self._frame = 0
         self._in_slot.clear()
         self._covered.clear()
+        self._filled.clear()
         if self.tracker is not None:
             self.tracker.reset()
         self.identity.reset()
@@ -188,12 +190,18 @@ class PerceptionPipeline:
         while it was seen in its slot (a detection or a lost track near the target) within
         ``absence_memory_s``, or - with no memory limit - until the part itself (not a look-alike)
         is seen away from its target; and while a later part was seen on the target within
-        ``absence_memory_s`` (on this frame only, with no limit)."""
+        ``absence_memory_s`` (on this frame only, with no limit). A slot once seen filled stays
+        ``filled_before`` until the part itself is seen (from 0.5) while the slot reads empty."""
         weight = self.config.absence_weight
         if weight <= 0:
             return None
         if occupied:
             self._in_slot[claim_id] = t_ns
+            self._filled.add(claim_id)
+        elif occupied is False and claim_id in self._filled:
+            part = self.kb.claim(claim_id).entities.get("part")
+            if any(d.label == part and d.confidence >= 0.5 for d in dets):
+                self._filled.discard(claim_id)  # seen away from its target: taken out, not missed
         if covered_by_later_part(self.kb, claim_id, dets):
             self._covered[claim_id] = t_ns
         memory = self.config.absence_memory_s
@@ -207,7 +215,8 @@ class PerceptionPipeline:
                 seen = None
         recent = seen is not None and (memory is None or (t_ns - seen) / 1e9 <= memory)
         recent = recent or covered_recently
-        return Absence(weight=weight, recent=recent, min_target=self.config.absence_min_target)
+        return Absence(weight=weight, recent=recent, min_target=self.config.absence_min_target,
+                       filled_before=claim_id in self._filled)  # fmt: skip
 
     def process(
         self,

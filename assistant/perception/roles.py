@@ -80,7 +80,13 @@ decide it. The cue is reliable there: replayed, with its score at 0.3-0.4 the cl
 Chosen on replays of seeds 1000-1009 and 1100-1109 with the crops on: observable agreement
 0.782 -> 0.806 and 0.766 -> 0.783, state latency p50 1.5 -> 0.85 s and 0.6 -> 0.55 s, false support
 and false assertions unchanged (0), false contradiction 0.005 -> 0.005 and 0.0046 -> 0.0054. The
-absence cue alone (the relation cues on the raw confidence) gave 0.801 and 0.779. Tried and dropped:
+absence cue alone (the relation cues on the raw confidence) gave 0.801 and 0.779. A slot seen
+filled before (``Absence.filled_before``: its part was seen in it, and not seen away from its
+target since) reads its emptiness at the raw confidence: there a missed detection is likelier than
+a part taken out. Without that, in random_708 (seeds 700-709 replayed) the inserted large gear went
+undetected for 3 s while the camera orbited, the empty slot read at full strength, and the operator
+heard "it looks like gear on the wrong shaft"; proposal changes rose 1.57x -> 1.84x the true ones.
+With it: no false assertion, 1.57x, agreement 0.794 -> 0.793 (1000 / 1100: 0.806 -> 0.804, 0.783). Tried and dropped:
 letting a part's detection below 0.2 leave its slot empty (0.804 / 0.782, but the operator heard
 "it does not look like the small gear is fully inserted" about an inserted gear seen at 0.1).
 
@@ -143,6 +149,9 @@ class Absence:
     weight: float = 1.0
     recent: bool = False  # the part was near the target a moment ago: hidden, not known absent
     min_target: float = ABSENCE_MIN_TARGET  # target confidence from which the slot counts as seen
+    # the slot was seen filled before and its part not seen elsewhere since: the cue reads the
+    # target's raw confidence (a missed detection is likelier than a part taken out)
+    filled_before: bool = False
 
 
 def _seen(target: Detection, full: float) -> float:
@@ -376,7 +385,8 @@ def claim_role_evidence(
         and (slot is None or far)
         and not _covered(kb, claim_id, detections, tgt)
     ):
-        empty = RoleEvidence(score=_clip(absence.weight * _seen(tgt, target_full)), support=0.0)
+        seen = tgt.confidence if absence.filled_before else _seen(tgt, target_full)
+        empty = RoleEvidence(score=_clip(absence.weight * seen), support=0.0)
         for role in claim.roles():
             cue = kb.role_cues.get(role)
             relation = cue is not None and cue not in ("identity", "identity_margin", "presence")

@@ -171,6 +171,13 @@ class ReasoningConfig(_Config):
     # A frame that observes none of a claim's roles (every e_tq = 0) may still decide it from the
     # smoothed scores of earlier frames (True) or leaves it insufficient (False).
     decide_unobserved: bool = True
+    # A visual contradiction of a claim whose slot reads empty is held back (insufficient) while a
+    # part of its family is in the operator's hand (``handling.HeldParts``): the hand that puts it in
+    # hides it, and "it does not look like ..." while the operator does the step is noise. On in the
+    # live point (replays with the crops on, seeds 700-709 / 1000-1009 / 1100-1109: observable
+    # agreement 0.793 / 0.804 / 0.783 -> 0.795 / 0.808 / 0.785, false contradiction 0.0054 -> 0.0049
+    # on 1100-1109, nothing else changed).
+    hold_while_in_hand: bool = False
     # Show a claim blocked by a contradicted prerequisite as contradicted (True) or insufficient.
     show_blocked_as_contradicted: bool = True
     # A live claim must stay insufficient this long before the operator is asked to confirm it.
@@ -197,7 +204,8 @@ class ReasoningConfig(_Config):
         led for 3 frames and 1.5 s; every step claim verified on every frame, so work that is visible
         settles whatever step is proposed, and the memory state shown except verified work whose
         every cue is hidden (shown insufficient, still done in memory); a frame that observes none
-        of a claim's roles leaves it insufficient whatever the smoothed scores carry. Tuned on seeds 100-104 with
+        of a claim's roles leaves it insufficient whatever the smoothed scores carry; an empty slot
+        does not contradict a claim while its part is in hand. Tuned on seeds 100-104 with
         ``evaluate live --rescore`` (figures in the evaluation report)."""
         return cls(
             verifier=VerifierConfig.live(),
@@ -206,6 +214,7 @@ class ReasoningConfig(_Config):
             verify_all_claims=True,
             decide_unobserved=False,
             shown="memory_in_view",
+            hold_while_in_hand=True,
             hysteresis=HysteresisConfig(
                 support_frames=3,
                 contradiction_frames=3,

@@ -217,6 +217,15 @@ class ReasoningEngine:
                 # the smoothed scores still carry earlier frames, but this frame shows nothing of the
                 # claim: it cannot settle it (a part carried past its slot and out of view)
                 decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
+            if (
+                self.config.hold_while_in_hand
+                and decided.state == ClaimState.CONTRADICTED
+                and decided.reason == VerdictReason.CONTRADICTED
+                and evidence.claims.get(cid) is not None
+                and not evidence.claims[cid].slot_occupied
+                and self.handling.holds_part_of(cid, t)
+            ):
+                decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
             verdict = self._debounced(decided)
             verdicts[cid] = verdict
             change = self.memory.apply_verdict(verdict, t, EvidenceSnapshot.of(t, scores[cid], evidence))

@@ -16,6 +16,9 @@ now, within ``back_within`` of its box diagonal - the tracker gives a part seen 
 a new id); a part at least its size now lies over that place (the cover lowered onto the housing
 hides it); or its family's slot fills that was empty when it vanished (it was put in place).
 
+The engine also reads it for the claims (``ReasoningConfig.hold_while_in_hand``): while a part of a
+claim's family is in hand, an empty slot does not contradict that claim (``holds_part_of``).
+
 Choices: a lifted track is read as the most confident of its last ``rest_frames`` detections, and
 the responder hedges that reading like any other. A detection counts from ``min_confidence``. A
 track last seen in its slot (a claim of its part reads ``slot_occupied`` and the track's centre lies
@@ -187,6 +190,12 @@ class HeldParts:
             d = max(self._tracks[tid].recent, key=lambda r: r.confidence)
             out.append(HeldPart(d.label, d.confidence, d.identity_margin, when))
         return tuple(out)
+
+    def holds_part_of(self, claim_id: str, t: float) -> bool:
+        """A part of the claim's family is in hand (``held``): it may be going into its slot
+        behind the hand right now."""
+        family = self._slot_of_claim.get(claim_id, (None, None))[0]
+        return family is not None and any(self._family_of.get(p.label) == family for p in self.held(t))
 
     def reset(self) -> None:
         self._tracks.clear()

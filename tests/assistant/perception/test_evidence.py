@@ -121,6 +121,41 @@ def test_a_part_seen_in_its_slot_counts_as_hidden_for_the_absence_memory(pipe: P
     assert roles(0.0, [housing])["insertion"].support == 0.0  # never seen in the slot
 
 
+def test_a_slot_seen_filled_before_reads_its_emptiness_at_the_raw_target_confidence(
+    pipe: PerceptionPipeline,
+) -> None:
+    """An empty slot never seen filled is read at how surely the target is seen (0.4 / TARGET_FULL);
+    once its part was seen in it, a later empty view is likelier a missed detection than a part
+    taken out, and reads at the raw confidence (0.4) - until the part is seen away from its target."""
+    from assistant.perception import TARGET_FULL
+    from protocols import Detection
+
+    housing = Detection(label="housing_t5", class_id=0, box=(100, 100, 220, 170), confidence=0.4)
+    gear = Detection(label="large_gear_t3", class_id=4, box=(150, 110, 200, 140), confidence=0.9)
+    on_table = gear.model_copy(update={"box": (400, 200, 450, 230)})
+    memory = pipe.config.absence_memory_s
+    assert memory is not None
+    rgb = np.zeros((240, 320, 3), dtype=np.uint8)
+
+    def insertion(t_s: float, dets: list[Detection]):
+        ev = pipe.process(rgb, t_ns=round(t_s * 1e9), detections=dets, claims=["large_gear_inserted"])
+        return ev.claims["large_gear_inserted"].roles["insertion"]
+
+    pipe.reset()
+    never = insertion(0.0, [housing])
+    assert never.support == 0.0 and never.score == pytest.approx(0.4 / TARGET_FULL)
+    pipe.reset()
+    insertion(0.0, [housing, gear])
+    t = 0.0
+    while t < memory + 1.0:  # 10 fps without the gear (its lost track keeps it in the slot a while)
+        t += 0.1
+        missed = insertion(t, [housing])
+    assert missed.support == 0.0 and missed.score == pytest.approx(0.4)
+    insertion(t + 0.1, [housing, on_table])  # taken out: seen on the table
+    taken_out = insertion(t + 0.2, [housing])
+    assert taken_out.support == 0.0 and taken_out.score == pytest.approx(0.4 / TARGET_FULL)
+
+
 def test_a_later_part_seen_on_the_target_a_moment_ago_hides_the_slot(pipe: PerceptionPipeline) -> None:
     """The seated cover, then on one frame only the housing (the cover misread as the housing, or
     lifted an instant): the gears may be under it, so the slot is not seen empty for

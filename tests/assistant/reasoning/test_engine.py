@@ -509,3 +509,37 @@ def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_tab
         engine.on_evidence(Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=dets))
     intent, r = say(engine, "which part am I holding?", t + 1.0)
     assert intent.name == "part_query" and r.text.startswith("It looks like the small gear"), r.text
+
+
+@pytest.mark.parametrize("hold", [True, False])
+def test_an_empty_slot_does_not_contradict_a_claim_while_its_part_is_in_hand(hold: bool) -> None:
+    """The small gear lifted out of view (``handling.py``), then its slot read empty: the hand that
+    puts it in hides it, so with ``hold_while_in_hand`` (the live point) the claim is not shown
+    contradicted and the operator hears no "it does not look like" while doing the step."""
+    from protocols import ClaimEvidence, Detection, Evidence, RoleEvidence
+
+    kb = gearbox()
+    config = ReasoningConfig.live().model_copy(update={"hold_while_in_hand": hold})
+    engine = ReasoningEngine(kb, config)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    cover, gear = (
+        Detection(label=label, class_id=k, box=box, confidence=0.9, identity_margin=0.7, track_id=k)
+        for k, (label, box) in enumerate(
+            [("cover_t5", (300, 100, 420, 170)), ("small_gear_t2", (320, 240, 370, 290))]
+        )
+    )
+    empty = {r: RoleEvidence(score=0.9, support=0.0) for r in kb.claim("small_gear_inserted").roles()}
+    claims = {"small_gear_inserted": ClaimEvidence(roles=empty, slot_occupied=False)}
+    t, states, said = 0.0, [], []
+    for dets, ev_claims in [([cover, gear], {})] * 8 + [([cover], claims)] * 12:
+        t += 0.1
+        update = engine.on_evidence(Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=dets,
+                                             claims=ev_claims))  # fmt: skip
+        states.append(engine.shown_state("small_gear_inserted"))
+        said += [r.text for r in update.responses]
+    assert engine.handling.holds_part_of("small_gear_inserted", t)
+    assert not engine.handling.holds_part_of("cover_seated", t)
+    if hold:
+        assert C not in states and not any("does not look like" in s for s in said)
+    else:
+        assert states[-1] == C
