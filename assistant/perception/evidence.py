@@ -257,6 +257,8 @@ class PerceptionPipeline:
         near = self.config.slot_near_target
         origin = self.config.workpiece_origin
         anchor = project_point(geometry, origin) if origin is not None else None
+        if anchor is not None and not (0 <= anchor[0] < rgb.shape[1] and 0 <= anchor[1] < rgb.shape[0]):
+            anchor = None  # the fixture is out of view: a box elsewhere says nothing about what is on it
         hidden = [t for t in tracks if t.lost > 0]
         claim_ev = {}
         for cid in wanted:

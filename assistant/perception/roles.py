@@ -17,7 +17,10 @@ family likewise. Then, with conf the detector confidence:
   frame (the base on its fixture): given the pixel of the workpiece origin (``anchor``: the camera's
   pose projects it), their relation roles read whether the part's box holds it, support = 1 inside
   the box grown by ``ANCHOR_MARGIN`` of its size, else exp(-d / (0.1 diag)) for the distance d to
-  that box - a housing seen on the table is not on the fixture - and, with ``slot_near_target``,
+  that box - a housing seen on the table is not on the fixture; no anchor is given when the origin
+  projects outside the image (the fixture out of view: in random_1503 of the simulated cell a
+  distractor read as the look-alike housing while the camera looked away had the operator told
+  "it looks like no housing on the fixture") - and, with ``slot_near_target``,
   the family detection standing for the part is the one with the highest
   ``conf * (0.25 + 0.75 holds)``, as near a target (a look-alike elsewhere is not the one on the
   fixture). Without a pose they read presence (support = conf).

@@ -14,6 +14,7 @@ from assistant.perception import (
 )
 from kb import load_kb, shipped_task
 from protocols import Evidence, decode_model
+from protocols.geometry import quat_to_matrix
 from tests.assistant.perception.rendered import render
 
 KB = load_kb(shipped_task("gearbox"))
@@ -223,3 +224,28 @@ def test_a_posed_camera_tells_a_housing_on_the_table_from_one_on_the_fixture(
     assert placed.score > 0.2 and table.score > 0.2  # the housing is seen in both
     assert placed.support > 0.9 > 0.2 > table.support  # only the posed camera tells them apart
     assert table_blind.support > 0.2  # presence alone reads "on the fixture" wherever it lies
+
+
+def test_a_base_part_elsewhere_says_nothing_about_the_fixture_when_the_fixture_is_out_of_view() -> None:
+    """A claim without a target reads whether its part's box holds the projected workpiece origin;
+    when the camera looks away (the origin projects outside the image) a box elsewhere - a
+    distractor read as the look-alike housing - is not evidence that the fixture is empty."""
+    from protocols import Detection
+
+    pipe = PerceptionPipeline(KB)
+    res = render({"housing_t5": "placed"})
+    geo = KnownPoseProvider(ObjectFrame(origin=(0.0, 0.0, 0.03)))
+    geo.set_pose(res.pose, res.intrinsics)
+    geometry = geo.estimate(res.rgb, 0)
+    elsewhere = Detection(label="housing_t5", class_id=0, box=(0, 0, 60, 40), confidence=0.8)
+
+    def containment(g) -> float:
+        pipe.reset()
+        ev = pipe.process(res.rgb, t_ns=0, geometry=g, claims=["housing_placed"], detections=[elsewhere])
+        return ev.role("housing_placed", "containment").support
+
+    assert containment(geometry) < 0.2  # the fixture in view, the box away from it: not on it
+    rot = np.array(quat_to_matrix(geometry.pose.orientation))
+    far = tuple(float(x) for x in np.asarray(geometry.pose.position) + rot[:, 0] * 2.0)  # 2 m to the side
+    away = geometry.model_copy(update={"pose": geometry.pose.model_copy(update={"position": far})})
+    assert containment(away) > 0.5  # the fixture out of view: the box is only a housing seen
