@@ -195,24 +195,23 @@ class PerceptionPipeline:
         weight = self.config.absence_weight
         if weight <= 0:
             return None
+        part = self.kb.claim(claim_id).entities.get("part")
+        # the part itself (not a look-alike) seen while its slot reads empty: moved, not hidden
+        moved = occupied is False and any(d.label == part and d.confidence >= 0.5 for d in dets)
         if occupied:
             self._in_slot[claim_id] = t_ns
             self._filled.add(claim_id)
-        elif occupied is False and claim_id in self._filled:
-            part = self.kb.claim(claim_id).entities.get("part")
-            if any(d.label == part and d.confidence >= 0.5 for d in dets):
-                self._filled.discard(claim_id)  # seen away from its target: taken out, not missed
+        elif moved:
+            self._filled.discard(claim_id)  # taken out, not missed
         if covered_by_later_part(self.kb, claim_id, dets):
             self._covered[claim_id] = t_ns
         memory = self.config.absence_memory_s
         covered = self._covered.get(claim_id)
         covered_recently = covered is not None and (t_ns - covered) / 1e9 <= (memory or 0.0)
         seen = self._in_slot.get(claim_id)
-        if seen is not None and memory is None and occupied is False:
-            part = self.kb.claim(claim_id).entities.get("part")
-            if any(d.label == part and d.confidence >= 0.5 for d in dets):
-                del self._in_slot[claim_id]  # seen away from its target: moved, not hidden
-                seen = None
+        if seen is not None and memory is None and moved:
+            del self._in_slot[claim_id]
+            seen = None
         recent = seen is not None and (memory is None or (t_ns - seen) / 1e9 <= memory)
         recent = recent or covered_recently
         return Absence(weight=weight, recent=recent, min_target=self.config.absence_min_target,
