@@ -120,16 +120,32 @@ def test_a_claim_that_stays_insufficient_becomes_a_deficit(tmp_path: Path, analy
 def test_no_deficit_for_a_claim_whose_prerequisites_are_unverified(
     tmp_path: Path, analyzer, rendered
 ) -> None:
-    frames = _evidence(analyzer, rendered, "housing", 4, "verif-e")
+    """On the rendered housing alone the small gear's empty slot is seen: its claim is contradicted,
+    no deficit either. With the slot hidden (its roles unobserved) the claim stays insufficient while
+    its prerequisite (the housing, not yet verified on 4 frames) is unverified: still no deficit."""
+    from protocols import ClaimEvidence, RoleEvidence
 
-    async def scenario():
-        h = Harness(tmp_path)
+    seen = _evidence(analyzer, rendered, "housing", 4, "verif-e")
+    hidden_roles = {
+        r: RoleEvidence(score=0.0, support=0.5) for r in seen[0].claims["small_gear_inserted"].roles
+    }
+    hidden = [
+        z.model_copy(
+            update={"claims": {**z.claims, "small_gear_inserted": ClaimEvidence(roles=hidden_roles)}}
+        )
+        for z in seen
+    ]
+
+    async def scenario(frames, folder: Path):
+        folder.mkdir()
+        h = Harness(folder)
         w = wire(h, DeficitOutbox(accept=True), insufficient_after_s=0.0)
         updates = [await w.verification.process_evidence(z) for z in frames]
         await h.finish()
         return w, updates
 
-    w, updates = asyncio.run(scenario())
-    assert any("small_gear_inserted" in u.proposal.active_claims for u in updates)  # verified, but not sent
-    assert "small_gear_inserted" not in {d.claim for d in w.sink.published}
-    assert w.deficits.tracker.last_eligibility["small_gear_inserted"] == "prerequisites_unverified"
+    for frames, reason in ((seen, "not_insufficient"), (hidden, "prerequisites_unverified")):
+        w, updates = asyncio.run(scenario(frames, tmp_path / reason))
+        assert all("small_gear_inserted" in u.verdicts for u in updates)  # verified on every frame
+        assert "small_gear_inserted" not in {d.claim for d in w.sink.published}
+        assert w.deficits.tracker.last_eligibility["small_gear_inserted"] == reason
