@@ -255,8 +255,9 @@ class PerceptionPipeline:
             raise PerceptionError("unknown_claim", f"claims not in task {self.kb.task!r}: {unknown}")
         near = self.config.slot_near_target
         origin = self.config.workpiece_origin
+        h, w = rgb.shape[:2]
         anchor = project_point(geometry, origin) if origin is not None else None
-        if anchor is not None and not (0 <= anchor[0] < rgb.shape[1] and 0 <= anchor[1] < rgb.shape[0]):
+        if anchor is not None and not (0 <= anchor[0] < w and 0 <= anchor[1] < h):
             anchor = None  # the fixture is out of view: a box elsewhere says nothing about what is on it
         hidden = [t for t in tracks if t.lost > 0]
         claim_ev = {}
@@ -268,7 +269,6 @@ class PerceptionPipeline:
                 reliability=self.reliability, anchor=anchor, target_full=self.config.target_full,
             )  # fmt: skip
             claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
-        h, w = rgb.shape[:2]
         occlusion = len(hidden) / len(tracks) if tracks else 0.0
         ev = Evidence(
             t_ns=int(t_ns),

@@ -221,8 +221,8 @@ class ReasoningEngine:
                 self.config.hold_while_in_hand
                 and decided.state == ClaimState.CONTRADICTED
                 and decided.reason == VerdictReason.CONTRADICTED
-                and evidence.claims.get(cid) is not None
-                and not evidence.claims[cid].slot_occupied
+                and (seen := evidence.claims.get(cid)) is not None
+                and not seen.slot_occupied
                 and self.handling.holds_part_of(cid, t)
             ):
                 decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)

@@ -233,6 +233,9 @@ def _evidence_source(
             and (crops is None or crops.shipped)
         ):
             reliability = shipped_identity_reliability(slot_identity=crops is not None)
+        default = PerceptionConfig()  # what an option left out means, read once for every frame
+        near = default.slot_near_target if options.slot_near_target is None else options.slot_near_target
+        full = default.target_full if options.target_full is None else options.target_full
         for t_ns, jpeg in rec.frames:
             ev = rec.evidence.get(t_ns)
             if ev is None:
@@ -243,12 +246,6 @@ def _evidence_source(
                 if states is not None:
                     dets = shrink_states(dets, states, ev.geometry.elevation_deg)
             dets = identity.update(dets, {t.track_id for t in ev.tracks})
-            near = (
-                PerceptionConfig().slot_near_target
-                if options.slot_near_target is None
-                else options.slot_near_target
-            )
-            full = PerceptionConfig().target_full if options.target_full is None else options.target_full
             claims = {
                 c.id: claim_role_evidence(
                     kb, c.id, dets, slot_near_target=near, reliability=reliability, target_full=full
