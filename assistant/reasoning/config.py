@@ -186,14 +186,14 @@ class ReasoningConfig(_Config):
     explicit_label_confidence: float = Field(default=1.0, gt=0.0, le=1.0)
     # A bare "yes" / "no" answers a confirmation request the operator heard at most this long before
     # beginning to speak, and a bare "no, that is wrong" retorts the response heard at most
-    # reply_window_s before (ReasoningEngine._open_question / _last_heard_claim).
+    # reply_window_s before (DialogueMemory.open_question / last_heard_claim).
     # A response is heard only reaction_s before the operator began (nobody answers a sentence
     # within a second of its start).
     answer_window_s: float = Field(default=10.0, gt=0.0)
     reply_window_s: float = Field(default=3.0, gt=0.0)
     reaction_s: float = Field(default=1.0, ge=0.0)
     # a bare yes / no with nothing asked is about the part put in its slot at most this long before
-    # the operator began (ReasoningEngine._acted_claim, assistant/reasoning/arrivals.py)
+    # the operator began (DialogueMemory.acted_claim, assistant/reasoning/arrivals.py)
     acted_window_s: float = Field(default=6.0, ge=0.0)
 
     @classmethod

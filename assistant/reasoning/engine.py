@@ -7,7 +7,8 @@ The live service and the annotation replay drive this same object; it does no I/
   guidance when a step completes, a warning on a contradiction, and a confirmation request when a
   claim of the current step has stayed insufficient for ``confirm_dwell_s`` (once per episode).
 * ``on_intent(intent, t)`` answers a parsed utterance; confirmations and corrections become validity
-  labels in memory (label confidence rho = the intent's confidence).
+  labels in memory (label confidence rho = the intent's confidence), on the claim the dialogue
+  points at when none is named (``assistant.reasoning.dialogue``).
 * ``on_feedback(claim, value, t)`` is a button press (rho = ``explicit_label_confidence``).
 * ``on_inspection_result(claim, state, rho, t)`` is a robot's re-verification: it goes through
   memory exactly as an operator label does (the step may move on, the proposal is recomputed), is
@@ -22,7 +23,6 @@ The live service and the annotation replay drive this same object; it does no I/
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from types import MappingProxyType
@@ -30,6 +30,7 @@ from typing import Literal
 
 from assistant.reasoning.arrivals import SlotArrivals
 from assistant.reasoning.config import ReasoningConfig
+from assistant.reasoning.dialogue import DialogueMemory
 from assistant.reasoning.gate import ContextGate
 from assistant.reasoning.handling import HeldParts
 from assistant.reasoning.memory import ClaimChange, Memory
@@ -49,15 +50,6 @@ _HELD_REASON = {
     ClaimState.INSUFFICIENT: VerdictReason.WEAK,
 }
 _LABEL_SOURCES = ("confirmation", "correction", "annotation", "robot")
-
-
-@dataclass(frozen=True, slots=True)
-class _Said:
-    """One response on the session clock: when it was made, its claim, whether it asked to confirm."""
-
-    t: float
-    claim: str | None
-    request: bool
 
 
 class UnknownClaimError(KeyError):
@@ -118,7 +110,6 @@ class ReasoningEngine:
         self.evidence: Evidence | None = None
         self.last_response: Response | None = None
         self.asked_claim: str | None = None
-        self._said_log: deque[_Said] = deque(maxlen=16)  # recent responses, for what the operator heard
         self._pending_since: dict[str, float] = {}
         self._asked: set[str] = set()
         self._smoothed: set[str] = set()
@@ -127,6 +118,7 @@ class ReasoningEngine:
             slots=_slots(kb)
         )  # which claim's part the operator has just put in place
         self.handling = HeldParts(kb, self.config.handling)  # which part is in the operator's hand
+        self.dialogue = DialogueMemory(kb, self.config, self.memory, self.arrivals)  # what was heard
         self.t0: float | None = t0  # session start; None = the first event's time
         self.t = t0 or 0.0
         self.proposal: Proposal = self.proposer.propose(None, self.memory, self.t)  # before any frame
@@ -173,13 +165,13 @@ class ReasoningEngine:
         """What the intent parser needs to resolve "yes, it is" against the dialogue.
 
         ``started``: when the operator began speaking (session clock); the dialogue is what had been
-        said by then (``_heard``)."""
+        said by then (``DialogueMemory``)."""
         return {
             "pending": self.pending(),
-            "asked_claim": self._open_question(started),
-            "last_claim": self._last_heard_claim(started),
+            "asked_claim": self.dialogue.open_question(self.t, started),
+            "last_claim": self.dialogue.last_heard_claim(self.t, started),
             "current_step": self.current_step(),
-            "acted_claim": self._acted_claim(started),
+            "acted_claim": self.dialogue.acted_claim(self.t, started),
         }
 
     # -- evidence ----------------------------------------------------------------------------------
@@ -327,122 +319,14 @@ class ReasoningEngine:
                 return self.responder.confirm_request(cid, self.view())
         return None
 
-    # -- dialogue ----------------------------------------------------------------------------------
-    def _heard(self, started: float | None) -> tuple[float, list[_Said]]:
-        """The responses the operator could have heard before speaking, and the reference time.
-
-        A response made after the operator began speaking - or less than ``reaction_s`` before, too
-        soon to have been heard and answered - cannot be what the utterance answers ("no, that is
-        wrong" begun before "step 1 is done" was said is not about step 1). Without a start time
-        (typed text, an old caller) the reference is the engine's clock and every response counts.
-        """
-        ref = self.t if started is None else started
-        lag = 0.0 if started is None else self.config.reaction_s
-        return ref, [s for s in self._said_log if s.t + lag <= ref]
-
-    def _open_question(self, started: float | None = None) -> str | None:
-        """The claim of the confirmation request the operator may be answering: heard before the
-        operator began, at most ``answer_window_s`` earlier, still insufficient, and not superseded
-        by a later heard response about another claim ("check this: the large gear..." after "is
-        the small gear in?" makes "no, that is wrong" about the large gear), nor by another claim's
-        part put in place since (the operator answers with what they did)."""
-        ref, heard = self._heard(started)
-        for i in range(len(heard) - 1, -1, -1):
-            said = heard[i]
-            if not said.request:
-                continue
-            if ref - said.t > self.config.answer_window_s:
-                return None
-            asked = said.claim
-            if asked is None or self.memory.state(asked) != ClaimState.INSUFFICIENT:
-                return None
-            if any(later.claim is not None and later.claim != asked for later in heard[i + 1 :]):
-                return None
-            acted = self._acted_claim(started, since=said.t)
-            if acted is not None and acted != asked:
-                return None  # the operator put another part in place after the question
-            return asked
-        return None
-
-    def _last_heard_claim(self, started: float | None = None) -> str | None:
-        """The claim of the last response heard at most ``reply_window_s`` before the operator began
-        (a bare "no, that is wrong" retorts what was just said, not something said long before),
-        unless the operator has put another claim's part in place since."""
-        ref, heard = self._heard(started)
-        for said in reversed(heard):
-            if said.claim is not None:
-                if ref - said.t > self.config.reply_window_s:
-                    return None
-                acted = self._acted_claim(started, since=said.t)
-                return (
-                    said.claim if acted is None or acted == said.claim else None
-                )  # a part put in place since
-        return None
-
-    def _acted_claim(self, started: float | None = None, since: float | None = None) -> str | None:
-        """The claim whose part arrived in its slot last, at most ``acted_window_s`` before the
-        operator began (``arrivals``): what a bare yes or no is about when nothing was asked.
-
-        Only claims of the first open step and the step after it count: operators work in order,
-        at most a step ahead of what is verified, and a part misread as a later step's part near
-        the target must not capture the answer."""
-        order = self.kb.step_order()
-        first = self.memory.first_open_step()
-        if first is None:
-            return None
-        i = order.index(first)
-        among = {c for sid in order[i : i + 2] for c in self.kb.step(sid).claims}
-        ref = self.t if started is None else started
-        window = self.config.acted_window_s if since is None else min(self.config.acted_window_s, ref - since)
-        return self.arrivals.latest(ref, window, among)
-
     def resolve_claim(
         self, part: str | None, *, correcting: bool = False, started: float | None = None
     ) -> str | None:
-        """The step claim a confirmation or correction is about: the part named, else the dialogue.
-
-        Without a part: the claim the assistant asked about (``_open_question``), then (for a
-        correction) the claim of the response just heard ("no, that is wrong", ``_last_heard_claim``),
-        then the claim whose part the operator has just put in place (``_acted_claim``: operators
-        speak of what they just did, whichever step the proposal shows), then the only pending
-        claim of the current step, then - when the current step has nothing
-        pending (the operator has moved on before the proposal did) - the only claim not yet
-        supported of the first open step in KB order, then the current step's only claim.
-        """
-        pending = self.pending()
-        if part is not None:
-            cands = [c for c in self.kb.step_claims() if self.kb.claim(c).entities.get("part") == part]
-            if len(cands) > 1:
-                cands = [c for c in cands if c in pending] or cands[:1]
-            return cands[0] if cands else None
-        asked = self._open_question(started)
-        if asked is not None:
-            return asked
-        last = self._last_heard_claim(started) if correcting else None
-        if last is not None and self.memory.tracks(last):
-            return last
-        acted = self._acted_claim(started)
-        if acted is not None:
-            return acted
-        current = self.current_step()
-        in_step = [c for c in pending if current is None or c in self.kb.step(current).claims]
-        if len(in_step) == 1:
-            return in_step[0]
-        if (
-            not in_step
-            and current is not None
-            and not any(c in pending for c in self.kb.step(current).claims)
-        ):
-            open_step = self.memory.first_open_step()  # the work at hand: its claims not yet supported
-            if open_step is not None and open_step != current:
-                todo = [
-                    c for c in self.kb.step(open_step).claims if self.memory.state(c) != ClaimState.SUPPORTED
-                ]
-                if len(todo) == 1:
-                    return todo[0]
-        if current is not None and len(self.kb.step(current).claims) == 1:
-            return self.kb.step(current).claims[0]
-        return None
+        """The step claim a confirmation or correction is about (``DialogueMemory.resolve_claim``)."""
+        return self.dialogue.resolve_claim(
+            part, now=self.t, pending=self.pending(), current=self.current_step(), correcting=correcting,
+            started=started,
+        )  # fmt: skip
 
     def on_intent(self, intent: IntentLike, t: float, started: float | None = None) -> Response:
         """Answer an utterance that ended at ``t`` and began at ``started`` (session clock)."""
@@ -502,7 +386,7 @@ class ReasoningEngine:
 
     def _said(self, response: Response) -> None:
         self.last_response = response
-        self._said_log.append(_Said(self.t, response.claim, response.kind == "confirm_request"))
+        self.dialogue.said(self.t, response)
 
     def _label(
         self,

@@ -29,7 +29,6 @@ removal, while "yes" followed by a negation ("yes, it is not in") is asked back.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,221 +36,45 @@ from rapidfuzz import fuzz
 
 from assistant.speech.intents.classifier import IntentClassifier, cue_vector
 from assistant.speech.intents.kb_terms import KBTerms, MatchThresholds, PartHit
-from assistant.speech.intents.text import clauses, normalize
+from assistant.speech.intents.sentence import (
+    TAG_QUESTIONS,
+    Polarity,
+    analyse,
+    has_phrase,
+    in_vocab,
+    negative_manner,
+    polarity,
+    unhedged,
+)
+from assistant.speech.intents.text import normalize
 from assistant.speech.intents.types import Intent, IntentContext, IntentParserConfig, IntentSlots, as_context
 from assistant.speech.intents.vocabulary import (
     AFFIRM_FIRST,
     AFFIRM_PHRASES,
     AFFIRM_STRONG,
-    AFFIRM_WEAK,
     AUX_QUESTION,
-    DISCOURSE_SO,
-    FILLERS,
     GENERIC_STATE,
     HEDGE_PHRASES,
     HELP_WORDS,
-    LEAD_PHRASES,
     MANNER_NEGATIVE,
-    MANNER_NEGATIVE_PHRASES,
     MANNER_POSITIVE,
     NEGATE_FIRST,
-    NEGATION,
     PATTERNS,
-    POSITIVE_NEGATIONS,
-    REMOVAL_PARTICLES,
-    REMOVAL_PHRASES,
-    REMOVAL_VERBS,
-    REMOVAL_WORDS,
     STATE_WORDS,
     STATUS_QUESTION,
-    UNCERTAIN_PHRASES,
-    WH_QUESTION,
 )
 from kb import TaskKB
 
 __all__ = ["IntentParser", "Polarity", "polarity"]
 
-Polarity = str  # "positive" | "negative" | "removal" | "uncertain"
 _LABELS = ("part_query", "where_part", "confirm", "correct", "claim_status")
 # A negative manner word the recogniser may split into a positive one ("incorrectly" -> "in correctly").
 _SPLIT_NEGATIVES = ("in correctly", "in correct")
 _IMPERATIVES = frozenset({"identify", "tell", "describe", "explain", "name", "show", "give"})
 _WHETHER = frozenset({"whether"})
-# A question clause that only asks for agreement with the statement before it: "it is seated, is it?".
-_TAG_QUESTIONS = frozenset({
-    "is it", "is not it", "is that right", "right", "yeah", "correct", "does it", "has it", "did i",
-    "can you", "can you tell", "am i right", "or not", "is it not", "have i",
-})  # fmt: skip
 _TIME_WORDS = frozenset({"week", "month", "year", "time", "shift", "day", "weekend", "monday", "tuesday",
                          "wednesday", "thursday", "friday", "saturday", "sunday", "morning", "break"})  # fmt: skip
-_NO_IDEA = (("no", "idea"), ("no", "clue"), ("not", "sure"))
 _LOOK_VERBS = frozenset({"look", "looks", "seem", "seems", "appear", "appears"})
-
-
-def _has_phrase(norm: str, phrases: tuple[str, ...]) -> bool:
-    padded = f" {norm} "
-    return any(f" {p} " in padded for p in phrases)
-
-
-def _lead_phrase(words: list[str]) -> int:
-    """Words of a floor-holding lead phrase ("hang on") that opens ``words`` (0 if none)."""
-    for phrase in LEAD_PHRASES:
-        n = len(phrase.split())
-        if " ".join(words[:n]) == phrase:
-            return n
-    return 0
-
-
-def _unhedged(norm: str) -> str:
-    for phrase in HEDGE_PHRASES:
-        norm = f" {norm} ".replace(f" {phrase} ", " ").strip()
-    return norm
-
-
-def in_vocab(token: str, words: frozenset[str], threshold: float = 85.0) -> bool:
-    """Exact membership, or a one-letter slip of a word of five letters or more ("croked")."""
-    if token in words:
-        return True
-    if len(token) < 5:
-        return False
-    return any(
-        len(w) >= 5 and abs(len(w) - len(token)) <= 1 and fuzz.ratio(token, w) >= threshold for w in words
-    )
-
-
-def polarity(norm: str, names: frozenset[str] = frozenset()) -> Polarity:
-    """Polarity of a normalised statement (rule 2 of the module docstring).
-
-    ``names`` are the words of the task's part names: "unsealed bearing" says nothing about removal.
-    """
-    if _has_phrase(norm, UNCERTAIN_PHRASES):
-        return "uncertain"
-    norm = " ".join(t for t in norm.split() if t not in names or t in NEGATION)
-    tokens = norm.split()
-    if any(in_vocab(t, REMOVAL_WORDS) for t in tokens) or _has_phrase(norm, REMOVAL_PHRASES):
-        return "removal"
-    for i, tok in enumerate(tokens):
-        if in_vocab(tok, REMOVAL_VERBS):
-            for j in range(i + 1, min(len(tokens), i + 6)):
-                if tokens[j] in REMOVAL_PARTICLES and (j + 1 >= len(tokens) or tokens[j + 1] != "of"):
-                    return "removal"
-    for phrase in POSITIVE_NEGATIONS:
-        norm = f" {norm} ".replace(f" {phrase} ", " ").strip()
-    tokens = norm.split()
-    if any(_negative_manner(t) for t in tokens) or _has_phrase(norm, MANNER_NEGATIVE_PHRASES):
-        return "negative"
-    if any(t in NEGATION and t != "no" for t in tokens) or "no longer" in norm:
-        return "negative"
-    return "positive"
-
-
-def _negative_manner(token: str) -> bool:
-    """A negative manner word, or a slip of one that is not nearer a positive one ("correectly" is
-    "correctly", a letter away, not "incorrectly", two away)."""
-    if token in MANNER_NEGATIVE:
-        return True
-    if token in MANNER_POSITIVE or not in_vocab(token, MANNER_NEGATIVE):
-        return False
-    near_neg = max(fuzz.ratio(token, w) for w in MANNER_NEGATIVE)
-    near_pos = max((fuzz.ratio(token, w) for w in MANNER_POSITIVE), default=0.0)
-    return near_neg > near_pos
-
-
-@dataclass(frozen=True, slots=True)
-class _Utterance:
-    """An utterance after the sentence-type analysis (rule 1), leading fillers stripped."""
-
-    tokens: list[str]
-    norm: str
-    question: bool
-    asking: list[str]  # the question clauses
-    stated: str  # the statement clauses
-    weak_yes: bool  # a leading "okay" / "right" was stripped
-
-
-def _is_question_clause(clause: str, mark: bool) -> bool:
-    words = clause.split()
-    if mark or words[0] in WH_QUESTION or words[0] in AUX_QUESTION:
-        return True
-    if words[-1] in WH_QUESTION or words[-2:] == ["where", "to"]:
-        return True  # "got the cap here, where to"
-    # "... where does it go", "in which spot does the cap go"
-    return any(
-        w in WH_QUESTION and any(b in AUX_QUESTION for b in words[i + 1 : i + 4]) for i, w in enumerate(words)
-    )
-
-
-def _split_tag(parts: list[tuple[str, bool]]) -> list[tuple[str, bool]]:
-    """A statement that ends in a tag question without a comma ("the cap is fitted is it") becomes
-    the statement and the tag, as if the comma had been heard."""
-    out = []
-    for clause, mark in parts:
-        words = clause.split()
-        for n in (3, 2):
-            tag = " ".join(words[-n:])
-            if len(words) >= n + 3 and tag in _TAG_QUESTIONS and " " in tag:
-                out += [(" ".join(words[:-n]), False), (tag, True)]
-                break
-        else:
-            out.append((clause, mark))
-    return out
-
-
-def _analyse(text: str) -> _Utterance:
-    parts = _split_tag(clauses(text) or [(normalize(text), False)])
-    weak_yes = False
-    cleaned: list[tuple[str, bool]] = []
-    for clause, mark in parts:
-        words = clause.split()
-        if not cleaned:  # strip leading fillers while something follows
-            while len(words) > 1 and (
-                (words[0] in AFFIRM_FIRST and words[1] in DISCOURSE_SO and len(words) > 2)
-                or words[0] in FILLERS
-                or words[0] in AFFIRM_WEAK
-                or (words[0] == "now" and words[1] == "then")
-                or (words[0] == "look" and len(words) > 3 and words[1] not in ("at", "for"))
-                or _lead_phrase(words) > 0
-            ):
-                lead = _lead_phrase(words)
-                if lead and len(words) > lead:
-                    words = words[lead:]
-                    continue
-                if lead:
-                    break
-                if words[0] in AFFIRM_FIRST and words[1] in DISCOURSE_SO and len(words) > 2:
-                    words = words[2:]  # "yeah so ...", "right so ...": an opening, not an answer
-                    continue
-                weak_yes |= words[0] in AFFIRM_WEAK
-                pair = words[0] in AFFIRM_WEAK | FILLERS | {"now"} and words[1] == "then"  # "so then, ..."
-                words = words[2:] if pair else words[1:]
-            rest_follows = len(parts) > len(cleaned) + 1
-            if (
-                words
-                and rest_follows
-                and (
-                    all(w in FILLERS or w in AFFIRM_WEAK or w in ("then", "now", "look") for w in words)
-                    or _lead_phrase(words) == len(words)  # "hang on, ..."
-                )
-            ):
-                weak_yes |= any(w in AFFIRM_WEAK for w in words)
-                continue
-        if len(words) > 2 and tuple(words[:2]) in _NO_IDEA and words[2] in WH_QUESTION:
-            words = words[2:]  # "no clue what this one is": the embedded question is the request
-        if len(words) > 3 and words[-1] == "then" and words[-2] not in ("and", "what", "now"):
-            words = words[:-1]  # "what's this bit then": a closing particle, not "what then"
-        if words:
-            cleaned.append((" ".join(words), mark))
-    if not cleaned:
-        cleaned = [(normalize(text), "?" in text)]
-    norm = " ".join(c for c, _ in cleaned)
-    tokens = norm.split()
-    asking = [c for c, mark in cleaned if _is_question_clause(c, mark)]
-    question = bool(asking) and (
-        text.strip().endswith("?") or tokens[0] in WH_QUESTION or tokens[0] in AUX_QUESTION
-        or any(c == cleaned[-1][0] for c in asking) or len(cleaned) == 1
-    )  # fmt: skip
-    stated = " ".join(c for c, _ in cleaned if c not in asking) if question else norm
-    return _Utterance(tokens, norm, question, asking, stated, weak_yes)
 
 
 class IntentParser:
@@ -323,7 +146,7 @@ class IntentParser:
 
     @staticmethod
     def _split_negative(text: str, intent: Intent) -> Intent:
-        if intent.name == "confirm" and not intent.clarify and _has_phrase(normalize(text), _SPLIT_NEGATIVES):
+        if intent.name == "confirm" and not intent.clarify and has_phrase(normalize(text), _SPLIT_NEGATIVES):
             # "in correctly" is how the recogniser writes "incorrectly": never act on it as a yes
             return Intent(
                 "confirm", intent.slots, round(intent.confidence * 0.5, 3), text, True,
@@ -335,7 +158,7 @@ class IntentParser:
         """The classifier's sentence-type cues of ``text`` (rules 1 and 2: question, polarity)."""
         if not normalize(text):
             return cue_vector(False, "positive")
-        u = _analyse(text)
+        u = analyse(text)
         return cue_vector(u.question, polarity(u.stated, self.terms.part_words) if u.stated else "positive")
 
     def _second_opinion(
@@ -368,10 +191,10 @@ class IntentParser:
         ctx = as_context(context)
         if not normalize(text):
             return Intent("unknown", IntentSlots(), 0.0, text)
-        u = _analyse(text)
+        u = analyse(text)
         norm, tokens, question, asking, stated = u.norm, u.tokens, u.question, u.asking, u.stated
         pol = polarity(stated, self.terms.part_words) if stated else "positive"
-        hedged = _has_phrase(norm, HEDGE_PHRASES)
+        hedged = has_phrase(norm, HEDGE_PHRASES)
         hits = self.match_parts(tokens)
         part_hit = hits[0] if hits else None
         ambiguous = (
@@ -411,7 +234,7 @@ class IntentParser:
             return make("repeat", 0.9 * self._score("repeat", tokens) / 100, part=None)
         first = tokens[0]
         strong_yes = (len(tokens) == 1 and first in AFFIRM_FIRST) or in_vocab(first, AFFIRM_STRONG, 88.0)
-        if not question and (strong_yes or _has_phrase(" ".join(tokens[:4]), AFFIRM_PHRASES)):
+        if not question and (strong_yes or has_phrase(" ".join(tokens[:4]), AFFIRM_PHRASES)):
             if pol == "removal":
                 return statement("correct", 0.85, removal=True)
             if pol == "negative":
@@ -425,7 +248,7 @@ class IntentParser:
         if (
             asks_state
             and "robot" not in tokens
-            and _has_phrase(norm, ("check if", "check whether", "see if", "see whether", "tell if"))
+            and has_phrase(norm, ("check if", "check whether", "see if", "see whether", "tell if"))
         ):
             return statement("claim_status", 0.8)  # "can you check if the cap is fitted?" asks me
         score = self._score("request_check", tokens)
@@ -435,9 +258,9 @@ class IntentParser:
         # "the gear is on the wrong shaft" said as a statement is a correction first, a problem second
         wrong_state = (
             not question
-            and any(_negative_manner(t) for t in stated.split())
+            and any(negative_manner(t) for t in stated.split())
             and not any(t in HELP_WORDS for t in tokens)
-            and not (problem is not None and fuzz.ratio(_unhedged(norm), normalize(problem[1])) >= 90.0)
+            and not (problem is not None and fuzz.ratio(unhedged(norm), normalize(problem[1])) >= 90.0)
             and not (  # "I'm stuck here, the gear is on the wrong shaft": the problem, told as one
                 problem is not None
                 and fuzz.partial_ratio(normalize(problem[1]), norm) >= 90.0
@@ -450,7 +273,7 @@ class IntentParser:
             )
         if pol == "removal":
             return statement("correct", 0.8, removal=True)
-        pleads = any(t in HELP_WORDS for t in tokens) or _has_phrase(
+        pleads = any(t in HELP_WORDS for t in tokens) or has_phrase(
             norm, ("what should i do", "what do i do")
         )
         if problem is not None and problem[2] >= self.config.problem_threshold and not wrong_state and pleads:
@@ -469,7 +292,7 @@ class IntentParser:
         ) or any(
             ("look" in c.split() or "looks" in c.split())
             and (
-                (part_hit is not None and _has_phrase(c, ("how does", "how do")))
+                (part_hit is not None and has_phrase(c, ("how does", "how do")))
                 or (
                     c.split()[0] in STATUS_QUESTION
                     and any(t in MANNER_POSITIVE or t in ("okay", "ok") for t in c.split())
@@ -488,7 +311,7 @@ class IntentParser:
         if (
             question
             and stated
-            and any(c in _TAG_QUESTIONS for c in asking)
+            and any(c in TAG_QUESTIONS for c in asking)
             and (state_words or pol == "uncertain")
         ):
             return statement("claim_status", 0.8)  # "I think the cover is seated, is it?" asks
@@ -601,7 +424,7 @@ class IntentParser:
 
         "it does not look right" is about the state (a correction), not a problem.
         """
-        if any(t in _LOOK_VERBS for t in tokens) or _has_phrase(
+        if any(t in _LOOK_VERBS for t in tokens) or has_phrase(
             " ".join(tokens), ("did not", "has not", "have not")
         ):
             return 0.0  # "it did not go in properly" reports a state
