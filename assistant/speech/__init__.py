@@ -10,20 +10,18 @@ from assistant.speech._env import apply_thread_env_defaults
 
 apply_thread_env_defaults()
 
-from assistant.speech.load import RecognizerLoad  # noqa: E402
-from assistant.speech.pipeline import (  # noqa: E402
-    PipelineClosedError,
-    PipelineConfig,
+from assistant.speech.events import (  # noqa: E402
     PipelineStats,
     SpeechError,
     SpeechEvent,
-    SpeechPipeline,
     TranscriptFinal,
     TranscriptPartial,
     UtteranceDropped,
     UtteranceStarted,
     UtteranceStopped,
 )
+from assistant.speech.load import RecognizerLoad  # noqa: E402
+from assistant.speech.pipeline import PipelineClosedError, PipelineConfig, SpeechPipeline  # noqa: E402
 from assistant.speech.stt import (  # noqa: E402
     SpeechToText,
     STTConfig,

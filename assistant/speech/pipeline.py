@@ -48,12 +48,22 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.speech._timeline import SampleTimeline
+from assistant.speech.events import (
+    PipelineStats,
+    SpeechError,
+    SpeechEvent,
+    TranscriptFinal,
+    TranscriptPartial,
+    UtteranceDropped,
+    UtteranceStarted,
+    UtteranceStopped,
+)
 from assistant.speech.load import RecognizerLoad
 from assistant.speech.stt import SpeechToText, Transcript
 from assistant.speech.turns import EndOfTurnConfig, TurnJudge
@@ -67,19 +77,7 @@ from assistant.speech.vad import (
     pcm16_to_array,
 )
 
-__all__ = [
-    "PipelineClosedError",
-    "PipelineConfig",
-    "PipelineStats",
-    "SpeechError",
-    "SpeechEvent",
-    "SpeechPipeline",
-    "TranscriptFinal",
-    "TranscriptPartial",
-    "UtteranceDropped",
-    "UtteranceStarted",
-    "UtteranceStopped",
-]
+__all__ = ["PipelineClosedError", "PipelineConfig", "SpeechPipeline"]
 
 
 class PipelineClosedError(RuntimeError):
@@ -100,86 +98,6 @@ class PipelineConfig(BaseModel):
     speculative_final: bool = True
     # Early end of turn on a complete request (needs a turn judge and speculative finals).
     turns: EndOfTurnConfig = EndOfTurnConfig()
-
-
-@dataclass(frozen=True)
-class UtteranceStarted:
-    type: ClassVar[str] = "speech.started"
-    utterance_id: int
-    t_ns: int
-    detected_ns: int
-
-
-@dataclass(frozen=True)
-class UtteranceStopped:
-    type: ClassVar[str] = "speech.stopped"
-    utterance_id: int
-    start_ns: int
-    end_ns: int
-    audio_s: float
-    reason: Literal["silence", "max_length", "forced"]
-    detected_ns: int
-
-
-@dataclass(frozen=True)
-class TranscriptPartial:
-    type: ClassVar[str] = "transcript.partial"
-    utterance_id: int
-    text: str
-    audio_s: float
-    compute_ms: float
-
-
-@dataclass(frozen=True)
-class TranscriptFinal:
-    type: ClassVar[str] = "transcript.final"
-    utterance_id: int
-    text: str
-    start_ns: int
-    end_ns: int
-    audio_s: float
-    reason: Literal["silence", "max_length", "forced"]
-    path: Literal["window", "full"]
-    queue_ms: float
-    compute_ms: float
-    latency_ms: float
-    avg_logprob: float
-    no_speech_prob: float
-
-
-@dataclass(frozen=True)
-class UtteranceDropped:
-    type: ClassVar[str] = "utterance.dropped"
-    utterance_id: int
-    audio_s: float
-    reason: str = "stt_backlog"
-
-
-@dataclass(frozen=True)
-class SpeechError:
-    type: ClassVar[str] = "error"
-    utterance_id: int
-    code: str
-    message: str
-
-
-SpeechEvent = (
-    UtteranceStarted | UtteranceStopped | TranscriptPartial | TranscriptFinal | UtteranceDropped | SpeechError
-)
-
-
-@dataclass
-class PipelineStats:
-    utterances: int = 0
-    finals: int = 0
-    partials: int = 0
-    partials_skipped: int = 0
-    dropped_utterances: int = 0
-    dropped_audio_s: float = 0.0
-    errors: int = 0
-    speculative: int = 0  # speculative decodes run
-    speculative_hits: int = 0  # finals served from a speculative decode
-    early_turns: int = 0  # utterances ended early because the transcript was a complete request
 
 
 @dataclass
