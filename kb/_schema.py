@@ -99,6 +99,10 @@ class Claim(_Model):
     counterfactuals: list[Counterfactual] = Field(default_factory=list)
     parent_schema: str | None = None
     description: str = ""
+    # where the claim's part sits when the claim holds: its centre in the workpiece frame (m), the
+    # frame whose origin the fixture holds; lets a posed camera tell one slot of a target from
+    # another (assistant/perception/slot_geometry.py). Needs a target entity.
+    slot: tuple[float, float, float] | None = None
 
     def roles(self) -> list[str]:
         """Roles used by any clause, in first-seen order."""

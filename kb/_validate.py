@@ -73,6 +73,8 @@ def validate_kb(kb: TaskKB, file: str = "<memory>") -> list[KBError]:
         for name, pid in claim.entities.items():
             if pid not in part_ids:
                 err(f"{base}.entities.{name}", f"unknown part id {pid!r}")
+        if claim.slot is not None and "target" not in claim.entities:
+            err(f"{base}.slot", "a slot position needs a target entity (the part it is a slot of)")
         total = sum(c.weight for c in claim.clauses)
         if abs(total - 1.0) > WEIGHT_TOLERANCE:
             err(f"{base}.clauses", f"clause weights sum to {total:.6g}, not 1")

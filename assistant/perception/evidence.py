@@ -35,6 +35,7 @@ from assistant.perception.roles import (
     slot_occupied,
 )
 from assistant.perception.scene_graph import scene_relations
+from assistant.perception.slot_geometry import SlotPlaces
 from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
 from assistant.perception.state_reliability import resolve_state_reliability, shrink_states
 from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
@@ -82,6 +83,12 @@ class PerceptionConfig(BaseModel):
     # roles.py, claims without a target: the workpiece origin (world), projected with the frame's
     # camera pose, is where their part belongs; None: such claims read presence only
     workpiece_origin: tuple[float, float, float] | None = (0.0, 0.0, 0.0)
+    # slot_geometry.py: a part on its target but in another of its slots (``Claim.slot``, told from
+    # the camera pose and the workpiece origin) observes its claim against it; the decision must
+    # hold for every workpiece yaw within this tolerance and the part lie within slot_reach_m of
+    # the other slot. None: off.
+    slot_yaw_tolerance_deg: float | None = Field(default=45.0, ge=0.0, le=180.0)
+    slot_reach_m: float = Field(default=0.02, gt=0.0)
 
 
 def _slot_identity(config: PerceptionConfig) -> SlotIdentityClassifier | None:
@@ -161,6 +168,12 @@ class PerceptionPipeline:
         crops = self.slot_identity
         self.state_reliability = resolve_state_reliability(
             self.config.state_reliability, None if crops is None else crops.shipped
+        )
+        origin, tolerance = self.config.workpiece_origin, self.config.slot_yaw_tolerance_deg
+        self.slot_places = (
+            None
+            if origin is None or tolerance is None
+            else SlotPlaces(kb, origin, yaw_tolerance_deg=tolerance, reach_m=self.config.slot_reach_m)
         )
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
@@ -260,6 +273,7 @@ class PerceptionPipeline:
         if anchor is not None and not (0 <= anchor[0] < w and 0 <= anchor[1] < h):
             anchor = None  # the fixture is out of view: a box elsewhere says nothing about what is on it
         hidden = [t for t in tracks if t.lost > 0]
+        places = self.slot_places
         claim_ev = {}
         for cid in wanted:
             # a part of the family on the target, seen or hidden a moment ago
@@ -267,6 +281,7 @@ class PerceptionPipeline:
             ev = claim_role_evidence(
                 self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns),
                 reliability=self.reliability, anchor=anchor, target_full=self.config.target_full,
+                in_other_slot=None if places is None else places.judge(cid, geometry),
             )  # fmt: skip
             claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
         occlusion = len(hidden) / len(tracks) if tracks else 0.0

@@ -55,6 +55,11 @@ beside the housing, read as the other twin, says nothing about a gear hidden in 
 claim's own part beside it is observed out of its slot. The detector's own shares are too unsure
 for that (replayed, it lost agreement and changed no false assertion).
 
+Another slot (``in_other_slot`` given, from the camera pose: ``slot_geometry.py``): the slot
+detection lies on its target but in another of the target's slots (a small gear on the large
+gear's shaft): its relation roles are observed against the claim (support 0, score as above). The
+boxes alone cannot see it - the gear's box lies inside the housing's either way.
+
 Absence (``absence`` given, claims with a target): a target seen (confidence >=
 ``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family
 in its slot is evidence that the part is not there - the housing with no cover on it shows the
@@ -364,10 +369,13 @@ def claim_role_evidence(
     reliability: IdentityReliability | None = None,
     anchor: tuple[float, float] | None = None,
     target_full: float = TARGET_FULL,
+    in_other_slot: Callable[[tuple[float, float, float, float]], bool] | None = None,
 ) -> ClaimEvidence:
     """Role evidence for every role of one claim; ``reliability`` shrinks the identity shares of a
     look-alike family the detector cannot tell apart (``identity_reliability``); a target detected
-    from ``target_full`` on counts as surely seen (module docstring: the target's confidence)."""
+    from ``target_full`` on counts as surely seen (module docstring: the target's confidence);
+    ``in_other_slot`` says from the camera pose whether a box on the target lies in another of its
+    slots (module docstring: another slot)."""
     claim = kb.claim(claim_id)
     part = claim.entities.get("part")
     target = claim.entities.get("target")
@@ -380,6 +388,13 @@ def claim_role_evidence(
     slot = _slot(detections, family, tgt, origin) if slot_near_target else _best(detections, family)
     rel = relation_scores(slot.box, tgt.box) if slot is not None and tgt is not None else None
     far = slot_near_target and slot is not None and tgt is not None and not _on_target(slot.box, tgt.box)
+    misplaced = (
+        in_other_slot is not None
+        and slot is not None
+        and tgt is not None
+        and not far
+        and in_other_slot(slot.box)
+    )
     if (
         absence is not None
         and not absence.recent
@@ -432,6 +447,8 @@ def claim_role_evidence(
         else:
             belief = rel["gap"] if cue == "gap" else rel[cue]
             support = 1.0 - belief if cue == "gap" else belief
+            if misplaced:
+                support = 0.0  # on its target, but in another of its slots
             # far from the target, or near it but neither the claim's part nor in the slot (a
             # look-alike beside the housing, told apart by its crop): its relation cues count as much
             # as they concern the slot

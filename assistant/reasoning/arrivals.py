@@ -86,6 +86,11 @@ class SlotArrivals:
         ]
         return max(recent)[1] if recent else None
 
+    def arrived_since(self, claim: str, t: float) -> bool:
+        """Whether the claim's part arrived in its slot after ``t``."""
+        times = self._arrived.get(claim)
+        return bool(times) and times[-1] > t
+
     def reset(self) -> None:
         self._empty.clear()
         self._arrived.clear()

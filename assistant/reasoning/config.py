@@ -163,8 +163,8 @@ class ReasoningConfig(_Config):
     # part is evidence, a hidden one is not: contradictions stay shown).
     shown: Literal["visual", "memory", "memory_in_view"] = "visual"
     hidden_role_score: float = Field(default=0.2, ge=0.0, le=1.0)
-    # Warn about a contradicted claim once until it is supported or labelled (no nagging when a
-    # released contradiction is seen again).
+    # Warn about a contradicted claim once until it is supported or labelled, or its part is put in
+    # its slot again (no nagging when a released contradiction is seen again).
     warn_once: bool = False
     # A visual contradiction falls back to insufficient when the claim is no longer decidable.
     release_contradictions: bool = False

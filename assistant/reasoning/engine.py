@@ -113,7 +113,7 @@ class ReasoningEngine:
         self._pending_since: dict[str, float] = {}
         self._asked: set[str] = set()
         self._smoothed: set[str] = set()
-        self._warned: set[str] = set()  # claims warned about since they were last supported
+        self._warned: dict[str, float] = {}  # claim -> when it was warned about (not supported since)
         self.arrivals = SlotArrivals(
             slots=_slots(kb)
         )  # which claim's part the operator has just put in place
@@ -239,20 +239,28 @@ class ReasoningEngine:
             if change.claim not in active and change.before != ClaimState.SUPPORTED:
                 continue
             if change.after == ClaimState.SUPPORTED:
-                self._warned.discard(change.claim)
-            elif change.after == ClaimState.CONTRADICTED and change.claim in self._warned:
+                self._warned.pop(change.claim, None)
+            elif change.after == ClaimState.CONTRADICTED and self._warned_about(change.claim):
                 continue  # warned once already: a contradiction seen again is not news until resolved
             response = self.responder.on_change(change.claim, change.before, change.after, self.view())
             if response is not None:
                 responses.append(response)
                 if change.after == ClaimState.CONTRADICTED and self.config.warn_once:
-                    self._warned.add(change.claim)
+                    self._warned[change.claim] = t
         request = self._dwell_requests(t)
         if request is not None:
             responses.append(request)
         if responses:
             self._said(responses[-1])
         return FrameUpdate(t, proposal, MappingProxyType(verdicts), tuple(changes), tuple(responses))
+
+    def _warned_about(self, claim: str) -> bool:
+        """Warned about since it was last supported, and its part not put in its slot again since
+        (``SlotArrivals``): a part taken out and put back wrong is news, the same contradiction seen
+        again is not (in random_1607 of the simulated cell the empty slot was warned about at the
+        start, and the small gear later put on the wrong shaft went unsaid)."""
+        warned = self._warned.get(claim)
+        return warned is not None and not self.arrivals.arrived_since(claim, warned)
 
     def _debounced(self, verdict: Verdict) -> Verdict:
         """The verdict with the state the claim-state hysteresis lets through (``StateDebouncer``).
@@ -413,7 +421,7 @@ class ReasoningEngine:
                 "That is not a step of this build. Which part do you mean?", (), name
             )
         state = ClaimState.SUPPORTED if confirm else ClaimState.CONTRADICTED
-        self._warned.discard(claim)
+        self._warned.pop(claim, None)
         snapshot = EvidenceSnapshot.of(t, self.scores.get(claim), self.evidence)
         change = self.memory.apply_label(claim, state, rho, t, snapshot, source=source)
         if change is not None:

@@ -68,6 +68,7 @@ class ReplayOptions(BaseModel):
     absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
     absence_min_target: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     target_full: float | None = Field(default=None, gt=0.0, le=1.0)  # None: the perception default
+    slot_geometry: bool = True  # False: the another-slot rule off (PerceptionConfig.slot_yaw_tolerance_deg)
     # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one (the
     # service's default), False off; with ``evidence: detections`` it re-reads the recorded
     # look-alike detections on the frames. With the crops, and unless given, ``reasoning`` and
@@ -204,6 +205,7 @@ def _evidence_source(
     )
     from assistant.perception.identity_reliability import shipped_identity_reliability
     from assistant.perception.roles import claim_role_evidence
+    from assistant.perception.slot_geometry import SlotPlaces
     from assistant.perception.tracking import IdentityAccumulator, TrackerConfig
     from assistant.vision import decode_jpeg
 
@@ -236,6 +238,12 @@ def _evidence_source(
         default = PerceptionConfig()  # what an option left out means, read once for every frame
         near = default.slot_near_target if options.slot_near_target is None else options.slot_near_target
         full = default.target_full if options.target_full is None else options.target_full
+        origin, tolerance = default.workpiece_origin, default.slot_yaw_tolerance_deg
+        places = (
+            SlotPlaces(kb, origin, yaw_tolerance_deg=tolerance, reach_m=default.slot_reach_m)
+            if options.slot_geometry and origin is not None and tolerance is not None
+            else None
+        )
         for t_ns, jpeg in rec.frames:
             ev = rec.evidence.get(t_ns)
             if ev is None:
@@ -248,7 +256,13 @@ def _evidence_source(
             dets = identity.update(dets, {t.track_id for t in ev.tracks})
             claims = {
                 c.id: claim_role_evidence(
-                    kb, c.id, dets, slot_near_target=near, reliability=reliability, target_full=full
+                    kb,
+                    c.id,
+                    dets,
+                    slot_near_target=near,
+                    reliability=reliability,
+                    target_full=full,
+                    in_other_slot=None if places is None else places.judge(c.id, ev.geometry),
                 )
                 for c in kb.claims
             }
@@ -278,6 +292,8 @@ def _evidence_source(
         config = config.model_copy(update={"absence_min_target": options.absence_min_target})
     if options.target_full is not None:
         config = config.model_copy(update={"target_full": options.target_full})
+    if not options.slot_geometry:
+        config = config.model_copy(update={"slot_yaw_tolerance_deg": None})
     provider = KnownPoseProvider(intrinsics=rec.info.intrinsics if rec.info is not None else None)
     pipeline = PerceptionPipeline(kb, config, provider, Detector(options.weights, det_cfg))
     pose_times = [p.t_ns for p in rec.poses]

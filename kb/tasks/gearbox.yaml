@@ -174,6 +174,7 @@ claims:
       - {family: identity, claim: small_gear_t8_inserted}
       - {family: spatial_relation, description: gear on the wrong shaft}
       - {family: state_absence, description: gear not pushed down to the shoulder}
+    slot: [-0.030, 0.0, 0.026]  # the gear's centre on its shaft, workpiece frame (m)
     parent_schema: gear_insertion
   - id: small_gear_t8_inserted
     kind: installation
@@ -185,6 +186,7 @@ claims:
     requirement_prior: {identity_disambiguation: 1.0, insertion: 1.0, containment: 0.85, slot_relation: 0.7, claim_disambiguation: 0.55}
     counterfactuals:
       - {family: identity, claim: small_gear_inserted}
+    slot: [-0.030, 0.0, 0.026]  # the gear's centre on its shaft, workpiece frame (m)
     parent_schema: gear_insertion
 
   - id: large_gear_inserted
@@ -199,6 +201,7 @@ claims:
       - {family: identity, claim: large_gear_t7_inserted}
       - {family: spatial_relation, description: gear on the wrong shaft}
       - {family: state_absence, description: gear not pushed down to the shoulder}
+    slot: [0.027, 0.0, 0.025]  # the gear's centre on its shaft, workpiece frame (m)
     parent_schema: gear_insertion
   - id: large_gear_t7_inserted
     kind: installation
@@ -210,6 +213,7 @@ claims:
     requirement_prior: {identity_disambiguation: 1.0, insertion: 1.0, containment: 0.85, slot_relation: 0.7, claim_disambiguation: 0.55}
     counterfactuals:
       - {family: identity, claim: large_gear_inserted}
+    slot: [0.027, 0.0, 0.025]  # the gear's centre on its shaft, workpiece frame (m)
     parent_schema: gear_insertion
 
   - id: cover_seated

@@ -123,6 +123,16 @@ def test_counterfactual_with_unknown_family(raw: dict) -> None:
     assert any("claims[2].counterfactuals[0].family" in e for e in errors_of(raw))
 
 
+def test_a_slot_position_needs_a_target_and_three_coordinates(raw: dict) -> None:
+    assert load_kb(GEARBOX).claim("small_gear_inserted").slot == (-0.030, 0.0, 0.026)
+    housing = next(i for i, c in enumerate(raw["claims"]) if c["id"] == "housing_placed")
+    raw["claims"][housing]["slot"] = [0.0, 0.0, 0.0]
+    assert any(f"claims[{housing}].slot" in e and "target" in e for e in errors_of(raw))
+    raw["claims"][housing].pop("slot")
+    raw["claims"][2]["slot"] = [0.0, 0.0]
+    assert any("claims.2.slot" in e or "claims[2].slot" in e for e in errors_of(raw))
+
+
 def test_schema_errors_carry_field_paths(raw: dict) -> None:
     raw["claims"][1]["kind"] = "vibes"
     raw["steps"][0]["colour"] = "red"

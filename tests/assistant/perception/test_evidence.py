@@ -249,3 +249,28 @@ def test_a_base_part_elsewhere_says_nothing_about_the_fixture_when_the_fixture_i
     far = tuple(float(x) for x in np.asarray(geometry.pose.position) + rot[:, 0] * 2.0)  # 2 m to the side
     away = geometry.model_copy(update={"pose": geometry.pose.model_copy(update={"position": far})})
     assert containment(away) > 0.5  # the fixture out of view: the box is only a housing seen
+
+
+def test_a_posed_camera_sees_a_gear_on_the_wrong_shaft_that_the_boxes_read_as_inserted() -> None:
+    """On the rendered cell the small gear on the large gear's shaft lies inside the housing's box
+    like an inserted one: the boxes alone support "inserted"; cast onto its slot's height with the
+    camera pose it lands on the other shaft, and the claim's relation roles are observed against it
+    (``slot_geometry.py``). The gear on its own shaft keeps its support."""
+    cfg = PerceptionConfig(slot_identity=False)
+    posed = PerceptionPipeline(KB, cfg)
+    blind = PerceptionPipeline(
+        KB, cfg.model_copy(update={"slot_yaw_tolerance_deg": None}), detector=posed.detector
+    )
+    claim = "small_gear_inserted"
+    read = {}
+    for state in ("wrong_slot", "inserted"):
+        res = render({"housing_t5": "placed", "small_gear_t2": state}, 20.0, 60.0)
+        geo = KnownPoseProvider()
+        geo.set_pose(res.pose, res.intrinsics)
+        for name, pipe in (("posed", posed), ("blind", blind)):
+            pipe.reset()
+            ev = pipe.process(res.rgb, t_ns=0, geometry=geo.estimate(res.rgb, 0), claims=[claim])
+            read[state, name] = ev.role(claim, "insertion")
+    assert read["wrong_slot", "blind"].support > 0.5  # boxes: inside the housing, as if inserted
+    assert read["wrong_slot", "posed"].score > 0.2 and read["wrong_slot", "posed"].support == 0.0
+    assert read["inserted", "posed"].support > 0.5 and read["inserted", "posed"] == read["inserted", "blind"]

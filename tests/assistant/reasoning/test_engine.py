@@ -231,6 +231,39 @@ def test_warn_once_per_contradiction_episode() -> None:
     assert warnings(holding(kb, "housing_placed"), 6) == 0
 
 
+def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again() -> None:
+    """random_1607 of the simulated cell: the empty slot was warned about at the start, the small
+    gear then went onto the wrong shaft, and nothing was said. A new arrival in the slot is news."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb, ReasoningConfig.live())
+    t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
+    claim = "small_gear_inserted"
+
+    def warnings(occupied: bool | None, n: int) -> int:
+        nonlocal t
+        count = 0
+        for _ in range(n):
+            t += 0.1
+            ev = evidence(t, holding(kb, "housing_placed") | refuted(kb, claim))
+            ev.claims[claim] = ev.claims[claim].model_copy(update={"slot_occupied": occupied})
+            update = engine.on_evidence(ev)
+            count += sum(r.kind == "warning" and r.claim == claim for r in update.responses)
+        return count
+
+    def hidden(n: int) -> None:  # a hand over the slot: nothing seen of the claim
+        nonlocal t
+        t = _frames(engine, t, n, holding(kb, "housing_placed"))
+
+    assert warnings(False, 10) == 1  # the empty slot
+    hidden(15)
+    assert engine.memory.state(claim) == ClaimState.INSUFFICIENT
+    assert warnings(False, 10) == 0  # empty again: said already
+    hidden(15)
+    assert warnings(True, 10) == 1  # the gear put in, and wrong: news
+    hidden(15)
+    assert warnings(True, 10) == 0  # the same placement seen again
+
+
 def test_verify_all_claims_shows_hidden_work_as_insufficient_but_remembers_it() -> None:
     kb = gearbox()
     config = ReasoningConfig.live().model_copy(
