@@ -240,7 +240,7 @@ class ReasoningEngine:
                 continue
             if change.after == ClaimState.SUPPORTED:
                 self._warned.pop(change.claim, None)
-            elif change.after == ClaimState.CONTRADICTED and self._warned_about(change.claim):
+            elif change.after == ClaimState.CONTRADICTED and self._warned_about(change.claim, evidence):
                 continue  # warned once already: a contradiction seen again is not news until resolved
             response = self.responder.on_change(change.claim, change.before, change.after, self.view())
             if response is not None:
@@ -254,13 +254,18 @@ class ReasoningEngine:
             self._said(responses[-1])
         return FrameUpdate(t, proposal, MappingProxyType(verdicts), tuple(changes), tuple(responses))
 
-    def _warned_about(self, claim: str) -> bool:
-        """Warned about since it was last supported, and its part not put in its slot again since
-        (``SlotArrivals``): a part taken out and put back wrong is news, the same contradiction seen
-        again is not (in random_1607 of the simulated cell the empty slot was warned about at the
-        start, and the small gear later put on the wrong shaft went unsaid)."""
+    def _warned_about(self, claim: str, evidence: Evidence) -> bool:
+        """Warned about since it was last supported, unless its part has been put in its slot again
+        since (``SlotArrivals``) and is in it now: a part put back wrong is news (in random_1607 of
+        the simulated cell the empty slot was warned about at the start, and the small gear later
+        put on the wrong shaft went unsaid); its slot read empty again is the same problem (a cover
+        just lowered and missed by the detector, random_1105)."""
         warned = self._warned.get(claim)
-        return warned is not None and not self.arrivals.arrived_since(claim, warned)
+        if warned is None:
+            return False
+        seen = evidence.claims.get(claim)
+        in_slot = seen is not None and bool(seen.slot_occupied)
+        return not (in_slot and self.arrivals.arrived_since(claim, warned))
 
     def _debounced(self, verdict: Verdict) -> Verdict:
         """The verdict with the state the claim-state hysteresis lets through (``StateDebouncer``).

@@ -233,16 +233,17 @@ def test_warn_once_per_contradiction_episode() -> None:
 
 def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again() -> None:
     """random_1607 of the simulated cell: the empty slot was warned about at the start, the small
-    gear then went onto the wrong shaft, and nothing was said. A new arrival in the slot is news."""
+    gear then went onto the wrong shaft, and nothing was said. A part in its slot again is news; a
+    slot read empty again is not (random_1105: a cover just lowered, missed by the detector)."""
     kb = gearbox()
     engine = ReasoningEngine(kb, ReasoningConfig.live())
     t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
     claim = "small_gear_inserted"
 
-    def warnings(occupied: bool | None, n: int) -> int:
+    def warnings(slot: bool | list[bool], n: int = 0) -> int:
         nonlocal t
         count = 0
-        for _ in range(n):
+        for occupied in [slot] * n if isinstance(slot, bool) else slot:
             t += 0.1
             ev = evidence(t, holding(kb, "housing_placed") | refuted(kb, claim))
             ev.claims[claim] = ev.claims[claim].model_copy(update={"slot_occupied": occupied})
@@ -258,6 +259,8 @@ def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again() ->
     hidden(15)
     assert engine.memory.state(claim) == ClaimState.INSUFFICIENT
     assert warnings(False, 10) == 0  # empty again: said already
+    hidden(15)
+    assert warnings([True] + [False] * 9) == 0  # a glimpse of a part, then empty: the same problem
     hidden(15)
     assert warnings(True, 10) == 1  # the gear put in, and wrong: news
     hidden(15)
