@@ -166,6 +166,9 @@ class ReasoningConfig(_Config):
     # Warn about a contradicted claim once until it is supported or labelled, or its part is put in
     # its slot again (no nagging when a released contradiction is seen again).
     warn_once: bool = False
+    # ... and not again within this long of the last warning about it (in the simulated demo a cover
+    # on the table, read on the housing for a moment 3.8 s after its warning, was warned about twice)
+    rewarn_after_s: float = Field(default=5.0, ge=0.0)
     # A visual contradiction falls back to insufficient when the claim is no longer decidable.
     release_contradictions: bool = False
     # A frame that observes none of a claim's roles (every e_tq = 0) may still decide it from the

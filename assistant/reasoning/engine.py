@@ -263,6 +263,8 @@ class ReasoningEngine:
         warned = self._warned.get(claim)
         if warned is None:
             return False
+        if evidence.t_ns / 1e9 - warned < self.config.rewarn_after_s:
+            return True  # said a moment ago: a part read in and out of its slot is not news
         seen = evidence.claims.get(claim)
         in_slot = seen is not None and bool(seen.slot_occupied)
         return not (in_slot and self.arrivals.arrived_since(claim, warned))

@@ -231,12 +231,16 @@ def test_warn_once_per_contradiction_episode() -> None:
     assert warnings(holding(kb, "housing_placed"), 6) == 0
 
 
-def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again() -> None:
+@pytest.mark.parametrize(("rewarn_after_s", "news"), [(5.0, 1), (60.0, 0)])
+def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again(
+    rewarn_after_s: float, news: int
+) -> None:
     """random_1607 of the simulated cell: the empty slot was warned about at the start, the small
     gear then went onto the wrong shaft, and nothing was said. A part in its slot again is news; a
-    slot read empty again is not (random_1105: a cover just lowered, missed by the detector)."""
+    slot read empty again is not (random_1105: a cover just lowered, missed by the detector), nor
+    a placement within ``rewarn_after_s`` of the last warning."""
     kb = gearbox()
-    engine = ReasoningEngine(kb, ReasoningConfig.live())
+    engine = ReasoningEngine(kb, ReasoningConfig.live().model_copy(update={"rewarn_after_s": rewarn_after_s}))
     t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
     claim = "small_gear_inserted"
 
@@ -262,7 +266,7 @@ def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again() ->
     hidden(15)
     assert warnings([True] + [False] * 9) == 0  # a glimpse of a part, then empty: the same problem
     hidden(15)
-    assert warnings(True, 10) == 1  # the gear put in, and wrong: news
+    assert warnings(True, 10) == news  # the gear put in, and wrong: news (some 7 s after the warning)
     hidden(15)
     assert warnings(True, 10) == 0  # the same placement seen again
 
