@@ -42,7 +42,7 @@ from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerC
 from kb import TaskKB
 from protocols import CameraGeometry, Detection, Evidence
 
-__all__ = ["PerceptionConfig", "PerceptionPipeline", "layout_embedding"]
+__all__ = ["PerceptionConfig", "PerceptionPipeline", "layout_embedding", "slot_places"]
 
 
 class PerceptionConfig(BaseModel):
@@ -89,6 +89,15 @@ class PerceptionConfig(BaseModel):
     # the other slot. None: off.
     slot_yaw_tolerance_deg: float | None = Field(default=45.0, ge=0.0, le=180.0)
     slot_reach_m: float = Field(default=0.02, gt=0.0)
+
+
+def slot_places(kb: TaskKB, config: PerceptionConfig) -> SlotPlaces | None:
+    """The another-slot test the config asks for (``slot_geometry.py``); None when it is off or
+    there is no workpiece origin to place slots around."""
+    origin, tolerance = config.workpiece_origin, config.slot_yaw_tolerance_deg
+    if origin is None or tolerance is None:
+        return None
+    return SlotPlaces(kb, origin, yaw_tolerance_deg=tolerance, reach_m=config.slot_reach_m)
 
 
 def _slot_identity(config: PerceptionConfig) -> SlotIdentityClassifier | None:
@@ -169,12 +178,7 @@ class PerceptionPipeline:
         self.state_reliability = resolve_state_reliability(
             self.config.state_reliability, None if crops is None else crops.shipped
         )
-        origin, tolerance = self.config.workpiece_origin, self.config.slot_yaw_tolerance_deg
-        self.slot_places = (
-            None
-            if origin is None or tolerance is None
-            else SlotPlaces(kb, origin, yaw_tolerance_deg=tolerance, reach_m=self.config.slot_reach_m)
-        )
+        self.slot_places = slot_places(kb, self.config)
         self._frame = 0
         self._in_slot: dict[str, int] = {}  # claim -> t_ns its part was last seen near its target
         self._covered: dict[str, int] = {}  # claim -> t_ns a later part was last seen on its target

@@ -203,9 +203,9 @@ def _evidence_source(
         PerceptionConfig,
         PerceptionPipeline,
     )
+    from assistant.perception.evidence import slot_places
     from assistant.perception.identity_reliability import shipped_identity_reliability
     from assistant.perception.roles import claim_role_evidence
-    from assistant.perception.slot_geometry import SlotPlaces
     from assistant.perception.tracking import IdentityAccumulator, TrackerConfig
     from assistant.vision import decode_jpeg
 
@@ -238,12 +238,7 @@ def _evidence_source(
         default = PerceptionConfig()  # what an option left out means, read once for every frame
         near = default.slot_near_target if options.slot_near_target is None else options.slot_near_target
         full = default.target_full if options.target_full is None else options.target_full
-        origin, tolerance = default.workpiece_origin, default.slot_yaw_tolerance_deg
-        places = (
-            SlotPlaces(kb, origin, yaw_tolerance_deg=tolerance, reach_m=default.slot_reach_m)
-            if options.slot_geometry and origin is not None and tolerance is not None
-            else None
-        )
+        places = slot_places(kb, default) if options.slot_geometry else None
         for t_ns, jpeg in rec.frames:
             ev = rec.evidence.get(t_ns)
             if ev is None:
