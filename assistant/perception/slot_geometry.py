@@ -81,8 +81,9 @@ class SlotPlaces:
         yaws = np.radians(np.linspace(-yaw_tolerance_deg, yaw_tolerance_deg, 2 * n + 1))
         # (Y, 2, 2) rotations about the vertical
         cos, sin = np.cos(yaws), np.sin(yaws)
-        self._turns = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], 1)
-        self._slots: dict[str, tuple[np.ndarray, list[np.ndarray]]] = {}
+        turns = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], 1)
+        # claim -> (its slot's height, its slot under every allowed yaw (Y, 2), the other slots so)
+        self._slots: dict[str, tuple[float, np.ndarray, list[np.ndarray]]] = {}
         slotted = [c for c in kb.claims if c.slot is not None and c.entities.get("target")]
         for c in slotted:
             own = np.asarray(c.slot, dtype=float)
@@ -93,7 +94,7 @@ class SlotPlaces:
                 and np.linalg.norm(np.subtract(o.slot, c.slot)[:2]) > 2 * reach_m
             ]
             if others:
-                self._slots[c.id] = (own, _unique(others))
+                self._slots[c.id] = (float(own[2]), turns @ own[:2], [turns @ o[:2] for o in _unique(others)])
 
     def claims(self) -> tuple[str, ...]:
         """The claims whose part can be told to be in another slot."""
@@ -111,16 +112,15 @@ class SlotPlaces:
         slots = self._slots.get(claim_id)
         if slots is None:
             return False
-        own, others = slots
+        height, own_at, others_at = slots
         centre = ((box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0)
-        point = cast_to_height(geometry, centre, float(self.origin[2] + own[2]))
+        point = cast_to_height(geometry, centre, float(self.origin[2]) + height)
         if point is None:
             return False
         p = point[:2] - self.origin[:2]
-        own_at = self._turns @ own[:2]  # (Y, 2): the own slot under every allowed yaw
         d_own = np.linalg.norm(own_at - p, axis=1)
-        for other in others:
-            d_other = np.linalg.norm(self._turns @ other[:2] - p, axis=1)
+        for other_at in others_at:
+            d_other = np.linalg.norm(other_at - p, axis=1)
             if d_other.min() <= self.reach_m and bool(np.all(d_other < d_own)):
                 return True
         return False
