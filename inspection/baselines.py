@@ -15,6 +15,9 @@ Minimum-Cost View "averages minimum-cost ties". Deterministic policies put mass 
   neighbour along a token direction gets the same reveal, so on a regular lattice this baseline
   tends to the trigger-gated cheapest move; that is what the paper's variant without
   evidence-change records can know.
+* :func:`most_visible` - no learned preference: uniform over the non-current views the line-of-sight
+  prediction (``inspection.visibility``) rates most visible; without a prediction, uniform over the
+  non-current views. It reads the current depth, as INSPECT's extension does, never a candidate.
 * :func:`selector_choice` - any :class:`~inspection.selection.ViewSelector` decision (acquire -> its
   view, stay/defer -> the current view).
 
@@ -36,6 +39,7 @@ __all__ = [
     "claim_prior_selector",
     "current_view",
     "minimum_cost",
+    "most_visible",
     "selector_choice",
     "uniform_noncurrent",
 ]
@@ -112,6 +116,16 @@ def claim_prior_selector(selector: ViewSelector) -> ViewSelector:
     """A selector for :func:`claim_prior` built from the full method's selector."""
     cfg: SelectionConfig = selector.config.model_copy(update={"clause_screening": False})
     return ViewSelector(selector.kb, ClaimPriorPreferences(selector.preferences), selector.candidates, cfg)
+
+
+def most_visible(k: int, current: int, visibility: np.ndarray | None, tol: float = 1e-9) -> np.ndarray:
+    """Uniform over the non-current views of highest predicted visible share (ties averaged)."""
+    if visibility is None or k == 1:
+        return uniform_noncurrent(k, current)
+    share = np.asarray(visibility, dtype=float).reshape(k).copy()
+    share[current] = -np.inf
+    top = share >= share.max() - tol
+    return top / top.sum()
 
 
 def selector_choice(selection: ViewSelection, k: int, current: int) -> np.ndarray:

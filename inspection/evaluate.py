@@ -40,6 +40,7 @@ from inspection.baselines import (
     claim_prior_selector,
     current_view,
     minimum_cost,
+    most_visible,
     selector_choice,
     uniform_noncurrent,
 )
@@ -63,7 +64,14 @@ __all__ = [
 POLICIES = ("current_view", "uniform_noncurrent", "minimum_cost", "claim_prior", "inspect", "oracle")
 _Switch = (
     PreferenceSwitches
-    | Literal["no_clause_screening", "no_line_of_sight_reveal", "no_current_geometry", "no_geometric_policy"]
+    | Literal[
+        "no_clause_screening",
+        "no_line_of_sight_reveal",
+        "no_current_geometry",
+        "no_geometric_policy",
+        "no_normalised_reach",
+        "line_of_sight_only",
+    ]
 )
 ABLATIONS: Mapping[str, _Switch] = {
     "no_transfer_filtering": PreferenceSwitches(transfer_filtering=False),
@@ -75,6 +83,11 @@ ABLATIONS: Mapping[str, _Switch] = {
     "no_current_geometry": "no_current_geometry",
     # line of sight in F_kq, G and L_hat, but the learned action policy not conditioned on it
     "no_geometric_policy": "no_geometric_policy",
+    # line of sight as above, with the paper's reach in G_{t,k} (not relative to the best-reached view)
+    "no_normalised_reach": "no_normalised_reach",
+    # no learned preference at all: the candidate the line of sight rates most visible (ties
+    # averaged); the geometry's own share of INSPECT's result
+    "line_of_sight_only": "line_of_sight_only",
     "no_requirement_weighting": PreferenceSwitches(requirement_weighting=False),
     "no_claim_and_claim_role_counts": PreferenceSwitches(conditional_counts=False),
 }
@@ -203,8 +216,12 @@ def evaluate_lattice(
             variants[name] = ViewSelector(
                 kb, preferences, lattice, config.model_copy(update={"geometric_policy": False})
             )
-        elif switch == "no_current_geometry":
-            variants[name] = inspect
+        elif switch == "no_normalised_reach":
+            variants[name] = ViewSelector(
+                kb, preferences, lattice, config.model_copy(update={"normalised_reach": False})
+            )
+        elif switch in ("no_current_geometry", "line_of_sight_only"):
+            variants[name] = inspect  # line_of_sight_only: not a selector, scored below
         else:
             assert isinstance(switch, PreferenceSwitches)
             variants[name] = ViewSelector(kb, ablate(preferences, switch), lattice, config)
@@ -247,6 +264,9 @@ def evaluate_lattice(
                 dists["inspect"] = selector_choice(sel, k, start)
                 chosen = sel.view_index if sel.action == "acquire" else None
                 for name, s in variants.items():
+                    if ABLATIONS[name] == "line_of_sight_only":
+                        dists[name] = most_visible(k, start, None if sight is None else sight.candidates)
+                        continue
                     r = blind if ABLATIONS[name] == "no_current_geometry" else req
                     dists[name] = selector_choice(s.select(r), k, start)
                 sweep_d = {

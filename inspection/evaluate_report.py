@@ -33,6 +33,8 @@ _LABELS = {
     "no_line_of_sight_reveal": "Without line-of-sight reveal (the paper's F_kq only)",
     "no_current_geometry": "Without current geometry (F_kq = 1)",
     "no_geometric_policy": "Without the geometry-conditioned action policy",
+    "no_normalised_reach": "Without the normalised reach (the paper's reach in G)",
+    "line_of_sight_only": "Line of sight alone (most visible view, no learned preference)",
 }
 
 

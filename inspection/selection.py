@@ -38,18 +38,31 @@ Choices where the paper leaves room (each is tested):
   - a region is read only when enough of it is seen: the visible share s_k becomes a readable
     share rho_k = clip((s_k - s_0) / (1 - s_0), 0, 1), s_0 = ``readable_share`` (0.5: half a
     region reads nothing); F_kq = rho_k / rho_t;
-  - rho_k scales the candidate's predicted reveal, G_{t,k}(q) and L_hat_kq;
+  - rho_k^p (p below) scales the candidate's predicted reveal, G_{t,k}(q) and L_hat_kq;
   - the action policy is conditioned on the current geometry (``geometric_policy``): pi'(dv|c,q)
     is proportional to pi(dv|c,q) rho(dv), rho(dv) the kappa-weighted readable share of the views
     in direction dv; pi' replaces pi in the reach sum of Eq. view_score, in L_kq and in the action
     concentration zeta of Eq. role_projection. A direction the geometry rules out loses its mass,
     and a policy the traces left diffuse concentrates on the directions still open, so the screen
     of Eq. decidability trusts its predicted reveal as much as the two sources together warrant.
-    With every view clear, pi' = pi.
+    With every view clear, pi' = pi (it is conditioned on rho_k^p);
+  - the reach in G_{t,k}(q) is taken relative to the role's best-reached candidate,
+    sum_dv pi' kappa / max_k sum_dv pi' kappa (``normalised_reach``), as L_hat already is in Eq.
+    role_projection, and the readable share enters the reveal as rho_k^p, p = ``sight_power``.
+    The paper's reach is a probability mass spread over eight directions and falls fast with
+    kappa^4, so next to lambda_d d it made the nearest open view win whatever the geometry said:
+    among candidates the line of sight rates alike, the selector's pick was the cheapest, and the
+    cheapest was the worst (mean grade 1.42 against 1.67 for the farthest, hard lattice, dev
+    seeds 0/5/6, 104 start views with ties). The normalised reach keeps the learned direction's
+    ranking and the paper's lambda_d, and lets a clear far view beat a half-blocked near one.
 
   Chosen on setup seed 0 of the hard lattice, reported on others. Share of the Current-View-to-
   Oracle utility gap closed on seed 0: raw visible shares without pi' 19.6 %, either the readable
   share (s_0 = 0.5) or pi' alone 22.3 %, both 31.8 % (s_0 = 0.3 / 0.6 / 0.7: 29.7 / 31.8 / 31.8 %).
+  The normalised reach and the power were chosen on dev seeds 0, 5 and 6 (mean share of the gap,
+  with the line-of-sight height bound of ``inspection.visibility``): paper reach 27.0 %
+  (p = 1), normalised reach 31.1 / 34.3 / 32.7 % at p = 1 / 2 / 4; tempering the reach further
+  (its square or fourth root) gave 34.4 %, dropping it 33.9 %.
 * Ties in S_view go to the cheaper move, then to lattice order.
 * No qualifying candidate: ``stay`` when no required role is missing (sum_q B_t = 0: the current
   view already holds what the claim needs), otherwise ``defer`` (hand over to a person).
@@ -109,6 +122,10 @@ class SelectionConfig(BaseModel):
     readable_share: float = Field(default=0.5, ge=0.0, lt=1.0)
     # extension: condition pi on the line-of-sight prediction (module docstring: pi')
     geometric_policy: bool = True
+    # extension, with a line-of-sight prediction: the reach in G_{t,k} relative to the role's
+    # best-reached candidate, and the readable share to this power (module docstring)
+    normalised_reach: bool = True
+    sight_power: float = Field(default=2.0, gt=0.0)
 
 
 @dataclass(frozen=True)
@@ -386,11 +403,14 @@ class ViewSelector:
         kap = kappa(d_yaw, d_el, cfg.kappa_power)  # kappa(dv, Delta_tk), (K, 8)
         rho = None if req.view_visibility is None else self._readable(req.view_visibility, k)  # rho_k
         extend = cfg.line_of_sight and rho is not None
-        sight = rho if extend else np.ones(k)  # scales the reveal (extension)
+        sight = rho**cfg.sight_power if extend else np.ones(k)  # scales the reveal (extension)
         policy, sqrt_zeta = plan.policy, plan.sqrt_zeta
         if extend and cfg.geometric_policy:
             policy, sqrt_zeta = _conditioned_policy(plan.policy, kap, sight)  # pi', sqrt(zeta')
         reach = policy @ kap.T  # sum_dv pi kappa, (Q, K)
+        reach_g = reach  # the reach in G_{t,k}
+        if extend and cfg.normalised_reach:  # relative to the role's best-reached candidate
+            reach_g = reach / np.maximum(cfg.eps_reveal, reach.max(axis=1, keepdims=True))
         reveal = np.ones((len(plan.roles), k))  # A_{t,k}(q) (Eq. geometry_correction)
         dpsi, dtheta = np.radians(d_yaw), np.radians(d_el)
         for i, q in enumerate(plan.roles):
@@ -399,7 +419,7 @@ class ViewSelector:
                     req.claim, q, plan.families, dpsi, dtheta, cfg.quality
                 )
                 reveal[i] = a
-        gain = reveal * reach * sight  # G_{t,k}(q), x line-of-sight visibility (extension)
+        gain = reveal * reach_g * sight  # G_{t,k}(q), x line-of-sight visibility (extension)
         scores = b @ gain - cfg.lambda_d * cost  # S_view (Eq. view_score)
 
         # predicted evidence and clause screening (Eqs. role_projection, decidability)

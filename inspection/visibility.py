@@ -6,9 +6,16 @@ From the current camera's depth image (a depth camera or a monocular point map) 
 
 1. every pixel (every ``stride``-th) is back-projected to a world point. The workpiece sits where
    every lattice view looks (the centre, ``radius_m`` along each view's axis); points within
-   ``workpiece_radius_m`` of it are on the workpiece. The lowest of those (2 % quantile of height,
+   ``workpiece_radius_m`` of it are near the workpiece. The lowest of those (2 % quantile of height,
    plus ``support_margin_m``) is the support: the table under the workpiece, dropped - a surface
-   below the part cannot hide it from a camera above it;
+   below the part cannot hide it from a camera above it. Of the points near it, those higher than
+   ``workpiece_height_m`` above the support are not the workpiece but something held over it (a
+   hand, a tool): without that bound a hand hovering a few centimetres over the part, inside the
+   claim's box, was read as the part itself, seen now and hiding nothing from any candidate. The
+   hard lattice's occluders (dev seed 5) hover 4-18 cm over the table (median 10 cm), 2-16 cm from the
+   centre; the bound changes the prediction (by more than 0.01) on 135 of 237 start views of dev
+   seeds 0/5/6, and the selector's share of the utility gap there goes 25.2 -> 27.0 % at 0.075 m
+   (27.5 % at 0.06 m; 24.9 % at 0.05 m, which cuts a seated cover's top);
 2. the *region* is the claim's box in the current image (the part's or the target's detection, from
    the live path): its workpiece points. Its pixels that lie off the workpiece and nearer than the
    centre are something in front of it (a hand, a tool); the current visibility is the region's
@@ -62,6 +69,8 @@ class LineOfSightConfig(BaseModel):
     stride: int = Field(default=2, ge=1)  # sample every stride-th pixel of the current depth
     max_depth_m: float = Field(default=2.5, gt=0.0)  # farther returns are background
     workpiece_radius_m: float = Field(default=0.14, gt=0.0)  # points this close to the centre: the workpiece
+    # points higher than this above the support are held over the workpiece, not part of it (step 1)
+    workpiece_height_m: float = Field(default=0.075, gt=0.0)
     support_margin_m: float = Field(default=0.005, ge=0.0)  # this close above the lowest point: the support
     cell_px: int = Field(default=4, ge=1)  # z-buffer cell of a candidate image
     # > 0 closes the gaps between splats; 0 (dev seed 0: 15.5 % of the gap with 1, 18.2 % with 0)
@@ -153,6 +162,7 @@ class LineOfSightVisibility:
             return None
         support = float(np.quantile(pts[ball, 2], 0.02)) + cfg.support_margin_m  # the table under it
         above = pts[:, 2] > support
+        ball &= pts[:, 2] <= support + cfg.workpiece_height_m  # higher: held over it (step 1)
         on_region = in_box & ball & above
         if on_region.sum() < cfg.min_region_points:
             return None

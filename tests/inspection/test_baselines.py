@@ -10,6 +10,7 @@ from inspection.baselines import (
     claim_prior_selector,
     current_view,
     minimum_cost,
+    most_visible,
     selector_choice,
     uniform_noncurrent,
 )
@@ -51,6 +52,15 @@ def test_claim_prior_is_trigger_gated_and_averages_ties() -> None:
         current_view="V0",
     )
     np.testing.assert_array_equal(claim_prior(sel, done), current_view(6, 0))  # nothing missing: stays
+
+
+def test_most_visible_averages_the_top_views_and_never_stays() -> None:
+    # the current view (index 0) is the most visible and is skipped; views 2 and 4 tie
+    np.testing.assert_allclose(
+        most_visible(6, 0, np.array([1.0, 0.5, 0.9, 0.2, 0.9, 0.1])), [0, 0, 0.5, 0, 0.5, 0]
+    )
+    np.testing.assert_allclose(most_visible(6, 3, np.ones(6)), [0.2, 0.2, 0.2, 0.0, 0.2, 0.2])
+    np.testing.assert_allclose(most_visible(6, 1, None), uniform_noncurrent(6, 1))  # no prediction
 
 
 def test_selector_choice() -> None:

@@ -66,6 +66,9 @@ def test_scores_of_each_policy(kb: TaskKB) -> None:
         np.mean([(g.sum() - g[k]) / 5 for k in range(6)])
     )
     assert p["oracle"] == {"utility": 2.0, "verifiable_at_1": 1.0}
+    # no line-of-sight prediction here: the geometry alone knows nothing and averages the others
+    assert report.components["line_of_sight_only"] == pytest.approx(p["uniform_noncurrent"])
+    assert "no_normalised_reach" in report.components
     # 'right' from V0 -> V1 (2), V1 -> V2 (1), V3 -> V4 (0), V4 -> V5 (1); V2 and V5 have nothing to the right
     assert p["inspect"]["utility"] == pytest.approx((2 + 1 + 1 + 0 + 1 + 1) / 6)
     assert report.reverification["moved"] == 4 and report.reverification["correct_commitment"] == 0

@@ -203,13 +203,14 @@ def test_lattice_spec_rejects_duplicates() -> None:
 def test_line_of_sight_steers_away_from_a_blocked_view(toy: TaskKB) -> None:
     blocked = _req(view_visibility=np.array([1.0, 0.7, 1.0]), current_visibility=1.0)
     sel = ViewSelector(toy, OneHot(toy), LATTICE).select(blocked)
-    # 70 % of the region seen from V1 reads as rho = (0.7 - 0.5) / 0.5 = 0.4 (one-hot pi: pi' = pi).
-    # B = (0.96, 0.15); G(V1) = 1 x 0.4: S(V1) = 0.384 - 0.05 still ranks first, S(V2) = 0.10.
-    # F(V1) = 0.4 costs 0.6 of the seen evidence v = (0.2, 0.5), and the reveal of a is 0.8 x 0.4:
-    # nu(V1) = (0.2 + 0.32 - 0.12, 0.5 - 0.3) = (0.4, 0.2): D falls below sqrt(0.1), screened out;
-    # nu(V2) = (0.2, 0.75): D gain sqrt(0.15) - sqrt(0.1) - 0.05 = 0.021 > tau^V
-    assert sel.scores[1] == pytest.approx(0.334) and sel.scores[2] == pytest.approx(0.10)
-    assert sel.decidability[1] == pytest.approx(math.sqrt(0.4 * 0.2), rel=1e-5)
+    # 70 % of the region seen from V1 reads as rho = (0.7 - 0.5) / 0.5 = 0.4, which scales the
+    # reveal as rho^2 = 0.16 (one-hot pi: pi' = pi, and each role's reach is 1 at its one view).
+    # B = (0.96, 0.15); G(V1) = 1 x 0.16: S(V1) = 0.1536 - 0.05 still ranks first, S(V2) = 0.10.
+    # F(V1) = rho = 0.4 costs 0.6 of the seen evidence v = (0.2, 0.5), and the reveal of a is
+    # 0.8 x 0.16: nu(V1) = (0.2 + 0.128 - 0.12, 0.5 - 0.3) = (0.208, 0.2): D falls below sqrt(0.1),
+    # screened out; nu(V2) = (0.2, 0.75): D gain sqrt(0.15) - sqrt(0.1) - 0.05 = 0.021 > tau^V
+    assert sel.scores[1] == pytest.approx(0.1036) and sel.scores[2] == pytest.approx(0.10)
+    assert sel.decidability[1] == pytest.approx(math.sqrt(0.208 * 0.2), rel=1e-5)
     assert sel.decidability[2] == pytest.approx(math.sqrt(0.2 * 0.75))
     assert sel.view_id == "V2"
     # the paper's F_kq = rho_k / rho_t alone: nu(V1) = (0.2 + 0.8 - 0.12, 0.2), D gain 0.053 > tau^V: V1
@@ -276,3 +277,34 @@ def test_readable_share_maps_visible_shares() -> None:
     np.testing.assert_allclose(sel._readable(np.array([0.0, 0.5, 0.75, 1.0, 1.2]), 5), [0, 0, 0.5, 1, 1])
     with pytest.raises(ValueError):
         SelectionConfig(readable_share=1.0)
+
+
+def test_the_reach_relative_to_the_best_reached_view_lets_a_clear_far_view_beat_a_near_one(
+    toy: TaskKB,
+) -> None:
+    """Diffuse pi: every one-step and two-step view along an orbit token gets the reach
+    sum_dv pi kappa = (1 + 0.25 + 0.25) / 8 = 0.1875. V1 (one step right) is partly blocked
+    (95 % seen: rho = 0.9, rho^2 = 0.81), V3 (two steps right) clear, V2 (up) blocked.
+    Screening and pi' off to keep the sums by hand; B = (0.96, 0.15), sum 1.11.
+    Paper reach: S(V1) = 1.11 x 0.1875 x 0.81 - 0.05 = 0.1186 > S(V3) = 1.11 x 0.1875 - 0.10 = 0.1081.
+    Relative reach (1 for all three): S(V1) = 1.11 x 0.81 - 0.05 = 0.8491 < S(V3) = 1.11 - 0.10 = 1.01."""
+    lattice = LatticeSpec(
+        views=[
+            LatticeViewSpec(id="V0", yaw_deg=0.0, elevation_deg=30.0),
+            LatticeViewSpec(id="V1", yaw_deg=45.0, elevation_deg=30.0),
+            LatticeViewSpec(id="V2", yaw_deg=0.0, elevation_deg=60.0),
+            LatticeViewSpec(id="V3", yaw_deg=90.0, elevation_deg=30.0),
+        ]
+    )
+    req = _req(view_visibility=np.array([1.0, 0.95, 0.0, 1.0]), current_visibility=1.0)
+    base = SelectionConfig(clause_screening=False, geometric_policy=False)
+    ours = ViewSelector(toy, Diffuse(toy), lattice, base).select(req)
+    np.testing.assert_allclose(ours.scores[1:], [0.8491, -0.05, 1.01], rtol=1e-9)
+    assert ours.view_id == "V3"
+    paper = ViewSelector(toy, Diffuse(toy), lattice, base.model_copy(update={"normalised_reach": False}))
+    picked = paper.select(req)
+    np.testing.assert_allclose(picked.scores[1:], [0.1186, -0.05, 0.108125], rtol=1e-3)
+    assert picked.view_id == "V1"
+    # without a line-of-sight prediction the paper's reach is used whatever the setting
+    blind = ViewSelector(toy, Diffuse(toy), lattice, base).select(_req())
+    np.testing.assert_allclose(blind.scores[[1, 3]], [1.11 * 0.1875 - 0.05, 1.11 * 0.1875 - 0.10])

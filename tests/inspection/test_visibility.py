@@ -109,6 +109,24 @@ def test_a_hand_in_front_of_the_current_view_lowers_its_visibility_and_raises_th
     assert ratio.max() <= 4.0 and ratio.min() >= 0.25
 
 
+def test_a_hand_hovering_over_the_part_inside_its_box_is_in_front_not_part_of_it() -> None:
+    """A ball 0.10 m from the workpiece centre - inside ``workpiece_radius_m`` - floating over the
+    part on the current camera's line of sight. Above ``workpiece_height_m`` it is something in
+    front (now drops, the view up behind it loses most); with no height bound it was read as the
+    part itself: seen now, hiding nothing."""
+    hand = _ball_towards("V0", fraction=0.2, radius=0.03)
+    assert np.linalg.norm(hand[0] - np.array(TARGET)) < LineOfSightConfig().workpiece_radius_m
+    vis = _predict(hand)
+    assert vis is not None
+    assert vis.current < 0.75, vis.current
+    by_view = dict(zip(VIEWS, vis.candidates, strict=True))
+    assert by_view["V3"] < 0.5 and by_view["V1"] > 0.85 and by_view["V2"] > 0.85, by_view
+    cam = CAMS["V0"]
+    unbounded = LineOfSightVisibility(LATTICE, LineOfSightConfig(workpiece_height_m=10.0))
+    old = unbounded.predict(_depth(cam, hand), _geometry(cam), _region(cam))
+    assert old is not None and old.current > 0.95
+
+
 def test_no_prediction_without_pose_or_depth_returns() -> None:
     cam = CAMS["V0"]
     los = LineOfSightVisibility(LATTICE)
