@@ -16,6 +16,7 @@ from typing import ClassVar, Literal
 from pydantic import Field
 
 from inspection.selection import SelectionConfig
+from inspection.visibility import LineOfSightConfig
 from inspection.worker import WorkerConfig
 from protocols import DEFAULT_PREFIX, DEFAULT_ZENOH_ENDPOINT, ZenohConfig
 from protocols.settings import Settings
@@ -56,6 +57,8 @@ class WorkerSettings(Settings):
         )
     )
     selection: SelectionConfig = Field(default_factory=SelectionConfig)
+    # the workpiece envelope and z-buffer of the line-of-sight prediction (inspection.visibility)
+    line_of_sight: LineOfSightConfig = Field(default_factory=LineOfSightConfig)
 
     def worker_config(self) -> WorkerConfig:
         return WorkerConfig(
@@ -67,4 +70,5 @@ class WorkerSettings(Settings):
             verify_timeout_s=self.verify_timeout_s,
             handled_file=self.handled_file,
             selection=self.selection,
+            line_of_sight=self.line_of_sight,
         )
