@@ -220,8 +220,10 @@ def evaluate_lattice(
             variants[name] = ViewSelector(
                 kb, preferences, lattice, config.model_copy(update={"normalised_reach": False})
             )
-        elif switch in ("no_current_geometry", "line_of_sight_only"):
-            variants[name] = inspect  # line_of_sight_only: not a selector, scored below
+        elif switch == "line_of_sight_only":
+            continue  # not a selector: the baseline most_visible, below
+        elif switch == "no_current_geometry":
+            variants[name] = inspect
         else:
             assert isinstance(switch, PreferenceSwitches)
             variants[name] = ViewSelector(kb, ablate(preferences, switch), lattice, config)
@@ -263,10 +265,10 @@ def evaluate_lattice(
                 sel = inspect.select(req)
                 dists["inspect"] = selector_choice(sel, k, start)
                 chosen = sel.view_index if sel.action == "acquire" else None
+                dists["line_of_sight_only"] = most_visible(
+                    k, start, None if sight is None else sight.candidates
+                )
                 for name, s in variants.items():
-                    if ABLATIONS[name] == "line_of_sight_only":
-                        dists[name] = most_visible(k, start, None if sight is None else sight.candidates)
-                        continue
                     r = blind if ABLATIONS[name] == "no_current_geometry" else req
                     dists[name] = selector_choice(s.select(r), k, start)
                 sweep_d = {
