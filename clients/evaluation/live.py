@@ -23,7 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from assistant.reasoning import ReasoningConfig
 from clients.evaluation.identity_probe import probe_identity
-from clients.evaluation.live_scoring import SessionScore, pool_scores, score_session
+from clients.evaluation.live_scoring import STATES, SessionScore, pool_scores, score_session
 from clients.evaluation.live_trace import read_timelines, read_truth
 from clients.evaluation.timeline_plot import plot_session_timeline
 from kb import TaskKB, load_kb, shipped_task
@@ -196,8 +196,10 @@ def write_report(
     doc = {
         "settings": settings,
         "pooled": pooled.metrics() if pooled else None,
+        "pooled_confusion": pooled.confusion_json() if pooled else None,
         "sessions": {s.name: {**s.metrics(), "trace": str(traces.get(s.name, "")),
-                              "per_claim_agreement": s.per_claim_agreement} for s in scores},
+                              "per_claim_agreement": s.per_claim_agreement,
+                              "confusion": s.confusion_json()} for s in scores},
     }  # fmt: skip
     json_path = Path(out) / "live.json"
     json_path.write_text(json.dumps(doc, indent=1))
@@ -213,6 +215,32 @@ def _fmt(v: object, digits: int = 3) -> str:
     if isinstance(v, float):
         return f"{v:.{digits}f}"
     return str(v)
+
+
+def _disagreement_table(pooled: SessionScore) -> list[str]:
+    """Where agreement is lost: each claim's claim-frames by (observable, shown) where they differ,
+    as a share of all claim-frames of the run."""
+    total = pooled.claim_frames or 1
+    pairs = [(o, s) for o in STATES for s in STATES if o != s]
+    short = {"supported": "sup", "contradicted": "con", "insufficient": "can't tell"}
+    head = " | ".join(f"{short[o]} > {short[s]}" for o, s in pairs)
+    lines = [
+        "Where agreement is lost (share of all claim-frames, observable > shown; agreement within "
+        "the claim):",
+        "",
+        f"| claim | {head} | agreement |",
+        "|---|" + "---|" * (len(pairs) + 1),
+    ]
+    for claim in sorted(pooled.confusion):
+        table = pooled.confusion[claim]
+        n = sum(table.values()) or 1
+        agree = sum(v for (o, s), v in table.items() if o == s) / n
+        cells = " | ".join(f"{table.get(p, 0) / total:.3f}" for p in pairs)
+        lines.append(f"| {claim} | {cells} | {agree:.3f} |")
+    both = pooled.confusion_pooled()
+    cells = " | ".join(f"{both.get(p, 0) / total:.3f}" for p in pairs)
+    lines.append(f"| **all** | {cells} | {pooled.agreeing_frames / total:.3f} |")
+    return lines
 
 
 def render_markdown(
@@ -265,6 +293,8 @@ def render_markdown(
             f"{_fmt(m['identity_probe_idle'])} of {m['identity_probe_idle_named']} "
             f"({m['identity_probe_idle_frames']} frames).",
         ]
+    if pooled is not None:
+        lines += ["", *_disagreement_table(pooled)]
     lines += [
         "",
         "Definitions: clients/evaluation/live_scoring.py. Latency counts only changes that became "

@@ -27,6 +27,9 @@ Metrics (choices where the issue leaves room are written here and tested):
   ``unobservable_changes``) and stops when the shown state first equals the new truth; a change
   still not shown when the truth changes again or the session ends is a ``missed_change`` and is
   left out of the percentiles (counted);
+* ``confusion``: claim-frames counted by (observable state, shown state), per claim and pooled, so
+  a report can say where agreement is lost (a claim the frame decides but shown "can't tell" is a
+  different fault from one shown decided while the frame cannot tell);
 * ``false_assertions``: responses (other than confirmation requests) that state a claim supported
   while it is not true, or contradicted while it is true, at the moment they are sent;
 * ``identity_accuracy``: of the part-query answers that name one part, the fraction naming a part
@@ -48,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
+    "STATES",
     "ClaimTruth",
     "ProposalEvent",
     "SessionScore",
@@ -124,6 +128,8 @@ class SessionScore:
     identity_named: int
     identity_hedged: int
     per_claim_agreement: dict[str, float] = field(default_factory=dict)
+    # claim -> (observable, shown) -> claim-frames
+    confusion: dict[str, dict[tuple[str, str], int]] = field(default_factory=dict)
     # the part query asked after every frame (``identity_probe``), with and without a carry
     probe_carrying_frames: int = 0
     probe_carrying_named: int = 0
@@ -163,6 +169,19 @@ class SessionScore:
             "claim_frames": self.claim_frames,
             "duration_s": self.duration_s,
         }
+
+    def confusion_pooled(self) -> dict[tuple[str, str], int]:
+        """(observable, shown) -> claim-frames over every claim."""
+        out: dict[tuple[str, str], int] = {}
+        for table in self.confusion.values():
+            for key, n in table.items():
+                out[key] = out.get(key, 0) + n
+        return out
+
+    def confusion_json(self) -> dict[str, dict[str, int]]:
+        """The confusion as JSON: claim (and ``all``) -> "observable>shown" -> claim-frames."""
+        tables = {**self.confusion, "all": self.confusion_pooled()}
+        return {c: {f"{o}>{s}": n for (o, s), n in sorted(t.items())} for c, t in tables.items()}
 
 
 def _ratio(num: int, den: int) -> float | None:
@@ -244,13 +263,16 @@ def score_session(
     latencies: list[float] = []
     missed = unobservable = 0
     per_claim: dict[str, float] = {}
+    confusion: dict[str, dict[tuple[str, str], int]] = {}
     for c in claims:
         truth = [f.claims[c].truth for f in frames]
         obs = [f.claims[c].observable for f in frames]
         sh = shown_states[c]
         agree = 0
+        table: dict[tuple[str, str], int] = {}
         for tr, ob, s in zip(truth, obs, sh, strict=True):
             counts["cf"] += 1
+            table[(ob, s)] = table.get((ob, s), 0) + 1
             if tr == "supported":
                 counts["tr"] += 1
                 counts["fc"] += s == "contradicted"
@@ -260,6 +282,7 @@ def score_session(
             agree += s == ob
         counts["ag"] += agree
         per_claim[c] = agree / len(truth)
+        confusion[c] = table
         lat, m, u = _latencies(times, truth, obs, sh)
         latencies += lat
         missed += m
@@ -305,6 +328,7 @@ def score_session(
         identity_named=id_named,
         identity_hedged=id_hedged,
         per_claim_agreement=per_claim,
+        confusion=confusion,
     )
 
 
@@ -331,4 +355,8 @@ def pool_scores(scores: Sequence[SessionScore]) -> SessionScore:
         ):  # fmt: skip
             setattr(total, name, getattr(total, name) + getattr(s, name))
         total.latencies_s = total.latencies_s + list(s.latencies_s)
+        for claim, table in s.confusion.items():
+            into = total.confusion.setdefault(claim, {})
+            for key, n in table.items():
+                into[key] = into.get(key, 0) + n
     return total

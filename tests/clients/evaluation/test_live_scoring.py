@@ -60,6 +60,20 @@ def test_observable_agreement_treats_hidden_claims_as_insufficient() -> None:
     assert m["observable_agreement"] == pytest.approx(3 / 4)
 
 
+def test_confusion_counts_claim_frames_by_observable_and_shown_state() -> None:
+    fr = frames([(SUP, SUP, CON, CON), (SUP, INS, CON, CON), (SUP, SUP, CON, INS)])
+    s = score(fr, [ShownState(1.0, "a", SUP)])
+    # a: insufficient on frame 0 while observable supported, then supported; b never shown
+    assert s.confusion["a"] == {(SUP, INS): 1, (INS, SUP): 1, (SUP, SUP): 1}
+    assert s.confusion["b"] == {(CON, INS): 2, (INS, INS): 1}
+    agreeing = sum(n for (o, sh), n in s.confusion_pooled().items() if o == sh)
+    assert agreeing == s.agreeing_frames == 2
+    assert s.confusion_json()["all"]["contradicted>insufficient"] == 2
+    pooled = pool_scores([s, s])
+    assert pooled.confusion["b"][(CON, INS)] == 4
+    assert s.confusion["b"][(CON, INS)] == 2  # pooling does not change the sessions it sums
+
+
 def test_true_step_is_the_first_step_with_a_claim_not_true() -> None:
     fr = frames([(CON, CON, CON, CON), (SUP, SUP, CON, CON), (SUP, SUP, SUP, SUP)])
     assert [true_step(f, STEPS) for f in fr] == ["S1", "S2", None]
