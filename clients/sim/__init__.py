@@ -16,7 +16,7 @@ from clients.sim._world import (
 )
 from clients.sim.camera import CameraSpec, intrinsics_for, orbit_angles
 from clients.sim.dataset import DatasetConfig, DatasetSummary, export_dataset
-from clients.sim.grading import VISIBLE_AT, ClaimGrade, GradingConfig, grade_claim
+from clients.sim.grading import VISIBLE_AT, ClaimGrade, GradingConfig, grade_claim, observable_state
 from clients.sim.lattice import LatticeConfig, LatticeResult, lattice_views, run_lattice
 from clients.sim.renderer import FIXTURE_ID, PROP_ID_BASE, Renderer, RenderResult
 from clients.sim.scenarios import Scenario, load_scenarios, random_scenario
@@ -75,6 +75,7 @@ __all__ = [
     "lattice_views",
     "load_scenarios",
     "load_world",
+    "observable_state",
     "orbit_angles",
     "random_scenario",
     "render_session",

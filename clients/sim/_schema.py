@@ -251,9 +251,17 @@ class ClaimSampling(_Model):
 
 
 class ClaimReveal(_Model):
+    """``refuted_by`` names, per KB clause, the part states in which that clause is false: a list of
+    conditions (any one suffices), each ``entity -> states`` with every entity matching (as
+    ``holds``). Entities are the claim's (``part``, ``target``) and ``twin`` (some confusable twin of
+    the claim's part is in one of the states). A false claim whose false clause the frame decides is
+    observably contradicted (``clients.sim.grading.observable_state``); without ``refuted_by`` only
+    a frame that decides every clause shows a claim's falsity."""
+
     holds: dict[str, list[str]] = Field(min_length=1)  # entity -> states in which the claim is true
     sample: ClaimSampling
     reveal: dict[str, list[RevealRef]] = Field(min_length=1)  # role -> regions
+    refuted_by: dict[str, list[dict[str, list[str]]]] = Field(default_factory=dict)
 
 
 # -- world ---------------------------------------------------------------------------------------

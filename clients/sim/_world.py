@@ -84,6 +84,22 @@ class SimWorld:
                 return False
         return True
 
+    def refuting_clauses(self, claim_id: str, parts: Mapping[str, str]) -> tuple[str, ...]:
+        """The claim's clauses that are false when parts are in these states (world ``refuted_by``)."""
+        entities = self.kb.claim(claim_id).entities
+        main = entities.get("part")
+
+        def matches(entity: str, states: list[str]) -> bool:
+            if entity == "twin":
+                return main is not None and any(parts.get(t, ABSENT) in states for t in self.twins(main))
+            return parts.get(entities[entity], ABSENT) in states
+
+        return tuple(
+            clause
+            for clause, conditions in self.spec.claims[claim_id].refuted_by.items()
+            if any(all(matches(e, st) for e, st in cond.items()) for cond in conditions)
+        )
+
     def region(self, attach_part: str | None, name: str) -> RegionSpec:
         """A named region of a part, or of the world when ``attach_part`` is None."""
         if attach_part is None:
@@ -197,6 +213,27 @@ def _check_against_kb(spec: WorldFile, kb: TaskKB, path: Path) -> list[WorldErro
             for j, st in enumerate(states):
                 if st != ABSENT and st not in spec.parts[ent_part].states:
                     err(f"{where}.holds.{entity}[{j}]", f"part {ent_part!r} has no state {st!r}")
+        clause_names = {c.name for c in claim.clauses}
+        for clause, conditions in creveal.refuted_by.items():
+            if clause not in clause_names:
+                err(f"{where}.refuted_by.{clause}", f"claim {cid!r} has no clause {clause!r}")
+            for k, cond in enumerate(conditions):
+                cwhere = f"{where}.refuted_by.{clause}[{k}]"
+                if not cond:
+                    err(cwhere, "a condition needs at least one entity")
+                for entity, states in cond.items():
+                    if entity == "twin":
+                        owners = main_family[1:]
+                        if not owners:
+                            err(f"{cwhere}.twin", f"part {main!r} has no confusable twin with geometry")
+                    elif entity in entities and entities[entity] in spec.parts:
+                        owners = [entities[entity]]
+                    else:
+                        err(f"{cwhere}.{entity}", f"claim {cid!r} has no entity {entity!r} with geometry")
+                        continue
+                    for j, st in enumerate(states):
+                        if st != ABSENT and not any(st in spec.parts[o].states for o in owners):
+                            err(f"{cwhere}.{entity}[{j}]", f"{' / '.join(owners)} has no state {st!r}")
         sample = creveal.sample
         for key in ("supported", "contradicted"):
             for j, st in enumerate(getattr(sample, key)):

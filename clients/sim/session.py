@@ -7,7 +7,8 @@ azimuth/elevation; dialogue with text, WAV file and expected intent), ``frames/N
 Ground truth is computed, never scripted: for every step claim and frame, the *truth* is the
 world file's ``holds`` condition on the current assembly state, and the *observable* state is that
 truth when the frame grades 2 for the claim (every clause decidable from that image,
-``clients.sim.grading``) and ``insufficient`` otherwise. ``annotations.jsonl`` has one row per claim
+``clients.sim.grading``), "contradicted" for a false claim whose false clause the frame decides
+(world file ``refuted_by``; ``grading.observable_state``), and ``insufficient`` otherwise. ``annotations.jsonl`` has one row per claim
 at t = 0 (reason ``initial``) and one row whenever a claim's observable state changes, with the
 reason taken from what changed since the previous frame, in this priority: ``state_change`` (a part
 changed state or is being carried), ``object_reorientation`` (the workpiece was handled),
@@ -39,7 +40,7 @@ from clients.sim._audio import (
 from clients.sim._timeline import FrameSpec, Timeline
 from clients.sim._world import SimWorld
 from clients.sim.camera import orbit_angles
-from clients.sim.grading import GradingConfig, grade_claim
+from clients.sim.grading import GradingConfig, grade_claim, observable_state
 from clients.sim.nuisance import NuisanceConfig, sample_nuisance
 from clients.sim.renderer import Renderer
 from clients.sim.scenarios import Scenario
@@ -152,11 +153,11 @@ def export_session(
             claim_rows = {}
             truth_now: dict[str, str] = {}
             for c in claims:
-                grade = grade_claim(world.kb.claim(c), res.role_visibility[c], cfg.grading).grade
+                graded = grade_claim(world.kb.claim(c), res.role_visibility[c], cfg.grading)
                 truth = "supported" if world.claim_holds(c, fs.state.parts) else "contradicted"
-                obs = truth if grade == 2 else "insufficient"
+                obs = observable_state(graded, truth, world.refuting_clauses(c, fs.state.parts))
                 truth_now[c] = truth
-                claim_rows[c] = {"truth": truth, "grade": grade, "state": obs}
+                claim_rows[c] = {"truth": truth, "grade": graded.grade, "state": obs}
                 if observed.get(c) != obs:
                     # a claim that becomes decidable with a different truth than when it was last
                     # decided changed state while unobserved: that is a state change, not a reveal

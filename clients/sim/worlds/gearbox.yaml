@@ -187,6 +187,10 @@ claims:
   housing_placed:
     holds: {part: [placed]}
     sample: {supported: [placed], contradicted: [on_table], twin_state: placed}
+    # the clause a person reads the claim's falsity from, by state (the look-alike in place: identity)
+    refuted_by:
+      housing_identity: [{twin: [placed]}]
+      housing_presence: [{part: [on_table, absent], twin: [on_table, absent]}]
     reveal:
       identity_disambiguation:
         - {attach: part, region: identity, when: [placed, on_table]}
@@ -203,6 +207,9 @@ claims:
   small_gear_inserted:
     holds: {part: [inserted], target: [placed]}
     sample: {supported: [inserted], contradicted: [partial, wrong_slot, on_table], twin_state: inserted}
+    refuted_by:
+      gear_identity: [{twin: [inserted]}]
+      gear_relation: [{part: [partial, wrong_slot, on_table, absent], twin: [partial, wrong_slot, on_table, absent]}]
     reveal:
       identity_disambiguation:
         - {attach: part, region: identity, when: [on_table, partial, wrong_slot, inserted]}
@@ -219,6 +226,9 @@ claims:
   large_gear_inserted:
     holds: {part: [inserted], target: [placed]}
     sample: {supported: [inserted], contradicted: [partial, wrong_slot, on_table], twin_state: inserted}
+    refuted_by:
+      gear_identity: [{twin: [inserted]}]
+      gear_relation: [{part: [partial, wrong_slot, on_table, absent], twin: [partial, wrong_slot, on_table, absent]}]
     reveal:
       identity_disambiguation:
         - {attach: part, region: identity, when: [on_table, partial, wrong_slot, inserted]}
@@ -235,6 +245,9 @@ claims:
   cover_seated:
     holds: {part: [seated], target: [placed]}
     sample: {supported: [seated], contradicted: [gap, misaligned, on_table], twin_state: seated}
+    refuted_by:
+      cover_identity: [{twin: [seated]}]
+      cover_seating: [{part: [gap, misaligned, on_table, absent], twin: [gap, misaligned, on_table, absent]}]
     reveal:
       identity_disambiguation:
         - {attach: part, region: identity, when: [on_table, gap, misaligned, seated]}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clients.sim import AssemblyState, CameraSpec, GradingConfig, Nuisance, grade_claim
+from clients.sim import AssemblyState, CameraSpec, GradingConfig, Nuisance, grade_claim, observable_state
 from clients.sim.nuisance import occluder_between
 
 S2 = {"housing_t5": "placed", "small_gear_t2": "inserted"}
@@ -26,6 +26,36 @@ def test_grade_rule_on_clauses(world) -> None:
     assert grade_claim(claim, dict.fromkeys(claim.roles(), 0.99), GradingConfig(visible_at=0.9)).grade == 2
     with pytest.raises(ValueError):
         GradingConfig(visible_at=0.0)
+
+
+def test_a_false_claim_is_observable_through_the_clause_that_is_false(world) -> None:
+    claim = world.kb.claim("cover_seated")
+    full = dict.fromkeys(claim.roles(), 1.0)
+    identity_only = grade_claim(claim, {**full, **dict.fromkeys(SEAM, 0.4)})  # the rim mostly hidden
+    twin_seated = {"housing_t5": "placed", "cover_t5": "on_table", "cover_t6": "seated"}
+    refuting = world.refuting_clauses("cover_seated", twin_seated)
+    assert refuting == ("cover_identity",)
+    assert observable_state(identity_only, "contradicted", refuting) == "contradicted"
+    # a gap is read from the seating clause: with only the identity decidable nobody can tell
+    gap = world.refuting_clauses("cover_seated", {"housing_t5": "placed", "cover_t5": "gap"})
+    assert gap == ("cover_seating",)
+    assert observable_state(identity_only, "contradicted", gap) == "insufficient"
+    # a true claim still needs every clause; a frame that decides every clause shows the truth
+    assert observable_state(identity_only, "supported", ()) == "insufficient"
+    assert world.refuting_clauses("cover_seated", S4) == ()
+    assert observable_state(grade_claim(claim, full), "supported", ()) == "supported"
+    assert observable_state(grade_claim(claim, full), "contradicted", ()) == "contradicted"
+    with pytest.raises(ValueError, match="truth"):
+        observable_state(identity_only, "insufficient", ())
+
+
+def test_the_look_alike_in_place_refutes_identity_only(world) -> None:
+    swapped = {"housing_t5": "placed", "small_gear_t2": "on_table", "small_gear_t8": "inserted"}
+    assert world.refuting_clauses("small_gear_inserted", swapped) == ("gear_identity",)
+    raised = {"housing_t5": "placed", "small_gear_t2": "partial"}
+    assert world.refuting_clauses("small_gear_inserted", raised) == ("gear_relation",)
+    assert world.refuting_clauses("housing_placed", {"housing_t5": "on_table"}) == ("housing_presence",)
+    assert world.refuting_clauses("housing_placed", {"housing_t6": "placed"}) == ("housing_identity",)
 
 
 def test_visible_region_points_lie_on_their_parts(world, renderer) -> None:

@@ -94,6 +94,18 @@ def test_unknown_state_in_when_is_reported(tmp_path: Path) -> None:
     assert any(e.startswith("claims.small_gear_inserted.reveal.insertion[0].when[0]") for e in errors), errors
 
 
+def test_refuted_by_names_clause_entity_and_state(tmp_path: Path) -> None:
+    data = _shipped()
+    refuted = data["claims"]["cover_seated"]["refuted_by"]
+    refuted["cover_rim"] = [{"part": ["gap"]}]
+    refuted["cover_seating"] = [{"part": ["floating"]}, {"fixture": ["gap"]}, {}]
+    errors = _errors(_write(tmp_path, data))
+    assert any(e.startswith("claims.cover_seated.refuted_by.cover_rim") and "no clause" in e for e in errors)
+    assert any(e.startswith("claims.cover_seated.refuted_by.cover_seating[0].part[0]") for e in errors)
+    assert any(e.startswith("claims.cover_seated.refuted_by.cover_seating[1].fixture") for e in errors)
+    assert any(e.startswith("claims.cover_seated.refuted_by.cover_seating[2]") for e in errors), errors
+
+
 def test_malformed_yaml_and_missing_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("world: x\nparts: [\n")
