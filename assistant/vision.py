@@ -49,6 +49,12 @@ from protocols import CameraGeometry, CameraIntrinsics, Detection, Evidence, Pos
 __all__ = ["FrameAnalyzer", "FrameRequest", "batch_size_for", "decode_jpeg", "resolve_precision"]
 
 SLOT_IDENTITY_KEEP = 0.8  # identity kept along tracks with the crops (replayed operating point, README)
+# The live stream's perception point (replayed, README: live claims): how surely a target is seen is
+# kept along its track (``tracking.PresenceAccumulator``), and a faint box on the target does not
+# fill its slot (``PerceptionConfig.occupied_min_confidence``). Live only: the robot's single views
+# have no track to keep anything along, and its figures were measured without them.
+LIVE_PRESENCE_KEEP = 0.98
+LIVE_OCCUPIED_MIN_CONFIDENCE = 0.3
 
 log = logging.getLogger(__name__)
 
@@ -164,8 +170,13 @@ class FrameAnalyzer:
         if settings.slot_identity:
             crops = Path(settings.slot_identity_weights) if settings.slot_identity_weights else None
         # with the crops, identity is kept along tracks (ReasoningConfig.live_with_slot_identity)
-        tracker = TrackerConfig(identity_keep=SLOT_IDENTITY_KEEP) if crops is not False else TrackerConfig()
-        config = PerceptionConfig(weights=weights, detector=det_cfg, slot_identity=crops, tracker=tracker)
+        tracker = TrackerConfig(
+            identity_keep=SLOT_IDENTITY_KEEP if crops is not False else 0.0, presence_keep=LIVE_PRESENCE_KEEP
+        )
+        config = PerceptionConfig(
+            weights=weights, detector=det_cfg, slot_identity=crops, tracker=tracker,
+            occupied_min_confidence=LIVE_OCCUPIED_MIN_CONFIDENCE,
+        )  # fmt: skip
         try:
             detector = Detector(config.weights, det_cfg)
         except PerceptionError as exc:

@@ -32,13 +32,19 @@ from assistant.perception.roles import (
     Absence,
     claim_role_evidence,
     covered_by_later_part,
+    part_family,
     slot_occupied,
 )
 from assistant.perception.scene_graph import scene_relations
 from assistant.perception.slot_geometry import SlotPlaces
 from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
 from assistant.perception.state_reliability import resolve_state_reliability, shrink_states
-from assistant.perception.tracking import IdentityAccumulator, Tracker, TrackerConfig
+from assistant.perception.tracking import (
+    IdentityAccumulator,
+    PresenceAccumulator,
+    Tracker,
+    TrackerConfig,
+)
 from kb import TaskKB
 from protocols import CameraGeometry, Detection, Evidence
 
@@ -64,6 +70,9 @@ class PerceptionConfig(BaseModel):
     absence_weight: float = Field(default=1.0, ge=0.0, le=1.0)
     absence_memory_s: float | None = Field(default=3.0, ge=0.0)
     absence_min_target: float = Field(default=ABSENCE_MIN_TARGET, ge=0.0, le=1.0)  # a target seen this surely
+    # a detection of the part's family on its target fills the slot (and refreshes the memory
+    # above) from this confidence on; lost tracks always do
+    occupied_min_confidence: float = Field(default=0.0, ge=0.0, le=1.0)
     # roles.py, the target's confidence: a target detected from this confidence on counts as surely
     # seen in its part's relation cues and its absence cue (1.0: the raw confidence)
     target_full: float = Field(default=TARGET_FULL, gt=0.0, le=1.0)
@@ -145,6 +154,16 @@ def layout_embedding(
     return [float(v) for v in (flat / n if n > 0 else flat)]
 
 
+def target_labels(kb: TaskKB) -> frozenset[str]:
+    """Every part a claim names as its target, with its look-alikes (``PresenceAccumulator``)."""
+    return frozenset(
+        label
+        for c in kb.claims
+        if (target := c.entities.get("target")) is not None
+        for label in part_family(kb, target)
+    )
+
+
 class PerceptionPipeline:
     """Stateful per-stream perception (the tracker keeps ids across frames)."""
 
@@ -169,6 +188,7 @@ class PerceptionPipeline:
             )
         self.tracker = Tracker(self.detector.names, self.config.tracker) if self.config.track else None
         self.identity = IdentityAccumulator(self.detector.names, self.config.tracker.identity_keep)
+        self.presence = PresenceAccumulator(target_labels(kb), self.config.tracker.presence_keep)
         self.geometry = geometry
         self.slot_identity = (
             None if self.config.slot_identity is False else slot_identity or _slot_identity(self.config)
@@ -199,6 +219,7 @@ class PerceptionPipeline:
         if self.tracker is not None:
             self.tracker.reset()
         self.identity.reset()
+        self.presence.reset()
 
     def _absence(
         self, claim_id: str, dets: list[Detection], occupied: bool | None, t_ns: int
@@ -263,7 +284,9 @@ class PerceptionPipeline:
         tracks = []
         if self.tracker is not None:
             dets, tracks = self.tracker.update(dets)
-            dets = self.identity.update(dets, {t.track_id for t in tracks})  # identity along tracks
+            alive = {t.track_id for t in tracks}
+            dets = self.identity.update(dets, alive)  # identity along tracks
+            dets = self.presence.update(dets, alive)  # how surely a target is seen, along its track
         pairs = self._pairs if self.config.relations_for_claims_only else None
         relations = scene_relations(dets, depth=depth, pairs=pairs)
         wanted = list(claims) if claims is not None else [c.id for c in self.kb.claims]
@@ -281,7 +304,10 @@ class PerceptionPipeline:
         claim_ev = {}
         for cid in wanted:
             # a part of the family on the target, seen or hidden a moment ago
-            occupied = slot_occupied(self.kb, cid, [*dets, *hidden], self.config.absence_min_target)
+            occupied = slot_occupied(
+                self.kb, cid, [*dets, *hidden], self.config.absence_min_target,
+                self.config.occupied_min_confidence,
+            )  # fmt: skip
             ev = claim_role_evidence(
                 self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns),
                 reliability=self.reliability, anchor=anchor, target_full=self.config.target_full,

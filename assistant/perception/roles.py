@@ -341,10 +341,12 @@ def slot_occupied(
     claim_id: str,
     boxes: Iterable[Detection | TrackState],
     min_target: float = ABSENCE_MIN_TARGET,
+    min_part: float = 0.0,
 ) -> bool | None:
     """Whether a box of the claim's part family lies on its target's best detection (None: the
     claim has no target, or the target is not seen, or seen below ``min_target`` with nothing on
-    it - a housing glimpsed past the hand that carries a part does not show its slots empty)."""
+    it - a housing glimpsed past the hand that carries a part does not show its slots empty). A
+    detection of the family below ``min_part`` does not fill the slot (tracks always do)."""
     claim = kb.claim(claim_id)
     part, target = claim.entities.get("part"), claim.entities.get("target")
     if part is None or target is None:
@@ -354,7 +356,12 @@ def slot_occupied(
     if tgt is None:
         return None
     family = set(part_family(kb, part))
-    if any(b.label in family and _on_target(b.box, tgt.box) for b in boxes):
+    if any(
+        b.label in family
+        and (not isinstance(b, Detection) or b.confidence >= min_part)
+        and _on_target(b.box, tgt.box)
+        for b in boxes
+    ):
         return True
     return False if tgt.confidence >= min_target else None
 

@@ -20,7 +20,7 @@ from assistant.perception._env import configure_ultralytics_env
 from assistant.perception._lap import ensure_lap
 from protocols import Detection, TrackState
 
-__all__ = ["IdentityAccumulator", "Tracker", "TrackerConfig"]
+__all__ = ["IdentityAccumulator", "PresenceAccumulator", "Tracker", "TrackerConfig"]
 
 
 class TrackerConfig(BaseModel):
@@ -35,6 +35,9 @@ class TrackerConfig(BaseModel):
     # IdentityAccumulator; 0 = per frame. Kept off: at 0.85 a wrong twin read as the right part in
     # its slot kept that reading long enough to be shown supported (live evaluation, README)
     identity_keep: float = Field(default=0.0, ge=0.0, lt=1.0)
+    # PresenceAccumulator on the claims' targets: the share of a target track's confidence kept per
+    # frame; 0 = per frame
+    presence_keep: float = Field(default=0.0, ge=0.0, lt=1.0)
 
 
 class _Boxes:
@@ -163,4 +166,42 @@ class IdentityAccumulator:
             if label in self._ids:
                 update |= {"label": label, "class_id": self._ids[label]}
             out.append(d.model_copy(update=update))
+        return out
+
+
+class PresenceAccumulator:
+    """How surely a target is seen, kept along its track: ``c'_t = max(c_t, keep * c'_{t-1})``.
+
+    The claims' targets (the housing the parts go into) stay where they are, but the detector's
+    confidence in them drops on many views that show them plainly (0.3-0.4 on a third of the frames
+    that decide a part missing from its slot), and every cue of the parts on a target is capped by
+    it (``roles.py``). A tracked detection of one of ``labels`` keeps a decaying share of what its
+    track was seen at under the same label (a track taken over by another object keeps nothing);
+    other detections and untracked ones pass unchanged. ``keep = 0`` turns it off.
+    """
+
+    def __init__(self, labels: set[str] | frozenset[str], keep: float = 0.0) -> None:
+        if not 0.0 <= keep < 1.0:
+            raise ValueError(f"keep must be in [0, 1), got {keep}")
+        self.keep = keep
+        self.labels = frozenset(labels)
+        self._conf: dict[int, tuple[str, float]] = {}  # track -> (label, kept confidence)
+
+    def reset(self) -> None:
+        self._conf.clear()
+
+    def update(self, detections: list[Detection], alive: set[int] | None = None) -> list[Detection]:
+        if alive is not None:
+            self._conf = {k: v for k, v in self._conf.items() if k in alive}
+        if self.keep == 0.0:
+            return detections
+        out: list[Detection] = []
+        for d in detections:
+            if d.track_id is None or d.label not in self.labels:
+                out.append(d)
+                continue
+            label, before = self._conf.get(d.track_id, (d.label, 0.0))
+            kept = max(d.confidence, self.keep * before if label == d.label else 0.0)
+            self._conf[d.track_id] = (d.label, kept)
+            out.append(d if kept <= d.confidence else d.model_copy(update={"confidence": kept}))
         return out

@@ -63,10 +63,13 @@ class ReplayOptions(BaseModel):
     precision: Literal["auto", "float32", "int8"] = "auto"
     evidence: Literal["rerun", "detections", "recorded"] = "rerun"
     identity_keep: float | None = Field(default=None, ge=0.0, lt=1.0)  # None: the tracker's default
+    presence_keep: float | None = Field(default=None, ge=0.0, lt=1.0)  # None: the service's
     slot_near_target: bool | None = None  # None: the perception default
     absence_weight: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
     absence_memory_s: float | None = Field(default=None, ge=0.0)  # None: the perception default
     absence_min_target: float | None = Field(default=None, ge=0.0, le=1.0)  # None: the perception default
+    # None: the service's (``_service_point``)
+    occupied_min_confidence: float | None = Field(default=None, ge=0.0, le=1.0)
     target_full: float | None = Field(default=None, gt=0.0, le=1.0)  # None: the perception default
     slot_geometry: bool = True  # False: the another-slot rule off (PerceptionConfig.slot_yaw_tolerance_deg)
     # the slot-identity classifier (PerceptionConfig.slot_identity): None the shipped one (the
@@ -86,14 +89,22 @@ class ReplayOptions(BaseModel):
     @model_validator(mode="before")
     @classmethod
     def _service_point(cls, data: object) -> object:
-        """With the crops on, the service runs ``ReasoningConfig.live_with_slot_identity`` and keeps
-        identity along tracks at ``SLOT_IDENTITY_KEEP`` (``assistant.vision``); a replay does the
-        same unless the file says otherwise, so that a replay without a config is the service."""
-        if not isinstance(data, dict) or data.get("slot_identity", None) is False:
+        """The service keeps a target's presence along its track at ``LIVE_PRESENCE_KEEP`` and
+        fills a slot from ``LIVE_OCCUPIED_MIN_CONFIDENCE``; with the crops on it also runs
+        ``ReasoningConfig.live_with_slot_identity`` and keeps identity along tracks at
+        ``SLOT_IDENTITY_KEEP`` (``assistant.vision``). A replay does the same unless the file says
+        otherwise, so that a replay without a config is the service."""
+        if not isinstance(data, dict):
             return data
-        from assistant.vision import SLOT_IDENTITY_KEEP
+        from assistant.vision import LIVE_OCCUPIED_MIN_CONFIDENCE, LIVE_PRESENCE_KEEP, SLOT_IDENTITY_KEEP
 
         data = dict(data)
+        if data.get("presence_keep") is None:
+            data["presence_keep"] = LIVE_PRESENCE_KEEP
+        if data.get("occupied_min_confidence") is None:
+            data["occupied_min_confidence"] = LIVE_OCCUPIED_MIN_CONFIDENCE
+        if data.get("slot_identity") is False:
+            return data
         if "reasoning" not in data:
             data["reasoning"] = ReasoningConfig.live_with_slot_identity()
         if data.get("identity_keep") is None:
@@ -212,6 +223,8 @@ def _evidence_source(
     tracker = TrackerConfig()
     if options.identity_keep is not None:
         tracker = tracker.model_copy(update={"identity_keep": options.identity_keep})
+    if options.presence_keep is not None:
+        tracker = tracker.model_copy(update={"presence_keep": options.presence_keep})
     if options.evidence == "detections":
         from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
         from assistant.perception.state_reliability import resolve_state_reliability, shrink_states
@@ -285,6 +298,8 @@ def _evidence_source(
         config = config.model_copy(update={"absence_memory_s": options.absence_memory_s})
     if options.absence_min_target is not None:
         config = config.model_copy(update={"absence_min_target": options.absence_min_target})
+    if options.occupied_min_confidence is not None:
+        config = config.model_copy(update={"occupied_min_confidence": options.occupied_min_confidence})
     if options.target_full is not None:
         config = config.model_copy(update={"target_full": options.target_full})
     if not options.slot_geometry:

@@ -237,6 +237,19 @@ def test_a_look_alike_beside_the_target_says_nothing_about_the_slot() -> None:
     assert unread.roles["containment"].score < 0.1  # beside it, not on it: not in the slot either way
 
 
+def test_a_faint_box_on_the_target_fills_the_slot_only_from_min_part() -> None:
+    from protocols import TrackState
+
+    faint = _gear("large_gear_t3", (150, 110, 200, 140), 0.9, conf=0.15)
+    assert slot_occupied(KB, "large_gear_inserted", [HOUSING, faint]) is True  # default: any box
+    assert slot_occupied(KB, "large_gear_inserted", [HOUSING, faint], min_part=0.3) is False
+    sure = faint.model_copy(update={"confidence": 0.35})
+    assert slot_occupied(KB, "large_gear_inserted", [HOUSING, sure], min_part=0.3) is True
+    # a track hidden a moment ago on the target still fills it: hidden, not gone
+    lost = TrackState(track_id=4, label="large_gear_t3", box=faint.box, age=9, hits=9, lost=2)
+    assert slot_occupied(KB, "large_gear_inserted", [HOUSING, lost], min_part=0.3) is True
+
+
 def test_a_part_beside_its_target_is_not_in_its_slot() -> None:
     # near the housing (centre distance) but its box does not lie on the housing's
     beside = _gear("large_gear_t3", (225, 110, 275, 140), 0.98, conf=0.9)

@@ -52,3 +52,34 @@ def test_identity_accumulated_along_a_track_outlasts_a_one_frame_flip() -> None:
     assert acc.update([untracked], {7})[0] == untracked
     off = IdentityAccumulator(names, keep=0.0)
     assert off.update([det(0.3)], {7})[0].label == "housing_t6"
+
+
+def test_presence_along_a_target_track_decays_and_never_lowers_a_reading() -> None:
+    from assistant.perception.tracking import PresenceAccumulator
+
+    acc = PresenceAccumulator({"housing_t5"}, keep=0.9)
+
+    def det(conf: float, label: str = "housing_t5", track: int | None = 3) -> Detection:
+        return Detection(label=label, class_id=0, box=(0, 0, 10, 10), confidence=conf, track_id=track)
+
+    assert acc.update([det(0.8)], {3})[0].confidence == 0.8
+    weak = acc.update([det(0.3)], {3})[0]  # seen surely a frame ago: 0.9 x 0.8
+    assert abs(weak.confidence - 0.72) < 1e-9
+    again = acc.update([det(0.3)], {3})[0]
+    assert abs(again.confidence - 0.648) < 1e-9  # decays frame by frame
+    assert acc.update([det(0.95)], {3})[0].confidence == 0.95  # a surer reading stands
+    assert acc.update([det(0.2, label="small_gear_t2")], {3})[0].confidence == 0.2  # not a target
+    assert acc.update([det(0.2, track=None)], {3})[0].confidence == 0.2  # untracked
+    assert acc.update([det(0.2)], set())[0].confidence == 0.2  # a track ended keeps nothing
+    off = PresenceAccumulator({"housing_t5"}, keep=0.0)
+    off.update([det(0.8)], {3})
+    assert off.update([det(0.3)], {3})[0].confidence == 0.3
+
+
+def test_presence_is_not_inherited_by_another_label_on_the_track() -> None:
+    from assistant.perception.tracking import PresenceAccumulator
+
+    acc = PresenceAccumulator({"housing_t5", "large_gear_t3"}, keep=0.9)
+    acc.update([Detection(label="housing_t5", class_id=0, box=(0, 0, 9, 9), confidence=0.9, track_id=2)], {2})
+    gear = Detection(label="large_gear_t3", class_id=1, box=(0, 0, 9, 9), confidence=0.3, track_id=2)
+    assert acc.update([gear], {2})[0].confidence == 0.3
