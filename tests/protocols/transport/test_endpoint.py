@@ -159,7 +159,11 @@ def test_late_joiner_gets_cached_samples(pair: Pair) -> None:
         a.put(KEYS.deficit("s1", "c3"), _deficit("c3"))  # not cached: a late joiner misses it
         got: list[str] = []
         b.subscribe(KEYS.deficit_subscription(), ClaimDeficit, lambda k, m: got.append(m.claim), history=True)
-        assert wait_for(lambda: sorted(got) == ["c1", "c2"])
+        # each cached sample arrives, the uncached one never; a cache may be fetched twice (on
+        # subscribing and again when the publisher is detected), and the worker drops repeated
+        # deficit ids, so a repeat is allowed here
+        assert wait_for(lambda: {"c1", "c2"} <= set(got), timeout=20.0), got
+        assert set(got) == {"c1", "c2"}, got
 
 
 def test_service_ids_are_unique_and_closed_endpoints_refuse(pair: Pair) -> None:
