@@ -189,6 +189,7 @@ class PerceptionPipeline:
         self.tracker = Tracker(self.detector.names, self.config.tracker) if self.config.track else None
         self.identity = IdentityAccumulator(self.detector.names, self.config.tracker.identity_keep)
         self.presence = PresenceAccumulator(target_labels(kb), self.config.tracker.presence_keep)
+        self._against_target = frozenset(c.id for c in kb.claims if c.entities.get("target") is not None)
         self.geometry = geometry
         self.slot_identity = (
             None if self.config.slot_identity is False else slot_identity or _slot_identity(self.config)
@@ -286,7 +287,10 @@ class PerceptionPipeline:
             dets, tracks = self.tracker.update(dets)
             alive = {t.track_id for t in tracks}
             dets = self.identity.update(dets, alive)  # identity along tracks
-            dets = self.presence.update(dets, alive)  # how surely a target is seen, along its track
+            # how surely a target is seen, along its track: for the claims measured against it only
+            as_target = self.presence.update(dets, alive)
+        else:
+            as_target = dets
         pairs = self._pairs if self.config.relations_for_claims_only else None
         relations = scene_relations(dets, depth=depth, pairs=pairs)
         wanted = list(claims) if claims is not None else [c.id for c in self.kb.claims]
@@ -303,13 +307,17 @@ class PerceptionPipeline:
         places = self.slot_places
         claim_ev = {}
         for cid in wanted:
+            # the target kept along its track only where the claim is measured against a target: the
+            # claim about the target itself must see it where it is now (a housing carried to the
+            # fixture, its confidence kept from the table, had been read "placed" before it was)
+            seen = as_target if cid in self._against_target else dets
             # a part of the family on the target, seen or hidden a moment ago
             occupied = slot_occupied(
-                self.kb, cid, [*dets, *hidden], self.config.absence_min_target,
+                self.kb, cid, [*seen, *hidden], self.config.absence_min_target,
                 self.config.occupied_min_confidence,
             )  # fmt: skip
             ev = claim_role_evidence(
-                self.kb, cid, dets, slot_near_target=near, absence=self._absence(cid, dets, occupied, t_ns),
+                self.kb, cid, seen, slot_near_target=near, absence=self._absence(cid, seen, occupied, t_ns),
                 reliability=self.reliability, anchor=anchor, target_full=self.config.target_full,
                 in_other_slot=None if places is None else places.judge(cid, geometry),
             )  # fmt: skip

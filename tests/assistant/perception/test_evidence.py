@@ -274,3 +274,31 @@ def test_a_posed_camera_sees_a_gear_on_the_wrong_shaft_that_the_boxes_read_as_in
     assert read["wrong_slot", "blind"].support > 0.5  # boxes: inside the housing, as if inserted
     assert read["wrong_slot", "posed"].score > 0.2 and read["wrong_slot", "posed"].support == 0.0
     assert read["inserted", "posed"].support > 0.5 and read["inserted", "posed"] == read["inserted", "blind"]
+
+
+def test_a_target_kept_along_its_track_serves_the_claims_measured_against_it_only() -> None:
+    """With presence kept along tracks, a housing read 0.9 and then 0.25 still shows the large
+    gear's slot empty (the claims measured against the housing), while the housing's own claim and
+    the published detections keep what the detector saw on this frame."""
+    from assistant.perception import TrackerConfig
+    from protocols import Detection
+
+    config = PerceptionConfig(tracker=TrackerConfig(presence_keep=0.98), workpiece_origin=None)
+    kept = PerceptionPipeline(KB, config)
+    plain = PerceptionPipeline(KB, PerceptionConfig(workpiece_origin=None))
+    rgb = np.zeros((240, 320, 3), dtype=np.uint8)
+    sure = Detection(label="housing_t5", class_id=0, box=(100, 100, 220, 170), confidence=0.9)
+    faint = sure.model_copy(update={"confidence": 0.25})
+    claims = ["large_gear_inserted", "housing_placed"]
+    for pipe in (kept, plain):
+        for i in range(3):
+            pipe.process(rgb, t_ns=i * 100_000_000, detections=[sure], claims=claims)
+    ev = kept.process(rgb, t_ns=300_000_000, detections=[faint], claims=claims)
+    base = plain.process(rgb, t_ns=300_000_000, detections=[faint], claims=claims)
+    empty = ev.role("large_gear_inserted", "insertion")
+    assert empty.support == 0.0 and empty.score > 0.9  # the housing seen surely a moment ago
+    assert base.role("large_gear_inserted", "insertion").score == 0.0  # 0.25: below the absence cue
+    assert ev.role("housing_placed", "identity_disambiguation") == base.role(
+        "housing_placed", "identity_disambiguation"
+    )
+    assert [d.confidence for d in ev.detections] == [0.25]
