@@ -226,6 +226,8 @@ def _evidence_source(
     if options.presence_keep is not None:
         tracker = tracker.model_copy(update={"presence_keep": options.presence_keep})
     if options.evidence == "detections":
+        # the recorded detections re-scored frame by frame: no tracker runs here, so presence along
+        # tracks and the absence cue (with ``occupied_min_confidence``) are the rerun's alone
         from assistant.perception.slot_identity import SlotIdentityClassifier, SlotIdentityConfig
         from assistant.perception.state_reliability import resolve_state_reliability, shrink_states
 

@@ -78,27 +78,30 @@ class SimWorld:
 
     def claim_holds(self, claim_id: str, parts: Mapping[str, str]) -> bool:
         """Ground truth: is the claim true when parts are in these states (world file ``holds``)?"""
-        entities = self.kb.claim(claim_id).entities
-        for entity, states in self.spec.claims[claim_id].holds.items():
-            if parts.get(entities[entity], ABSENT) not in states:
-                return False
-        return True
+        return self._condition_met(claim_id, self.spec.claims[claim_id].holds, parts)
 
     def refuting_clauses(self, claim_id: str, parts: Mapping[str, str]) -> tuple[str, ...]:
         """The claim's clauses that are false when parts are in these states (world ``refuted_by``)."""
-        entities = self.kb.claim(claim_id).entities
-        main = entities.get("part")
-
-        def matches(entity: str, states: list[str]) -> bool:
-            if entity == "twin":
-                return main is not None and any(parts.get(t, ABSENT) in states for t in self.twins(main))
-            return parts.get(entities[entity], ABSENT) in states
-
         return tuple(
             clause
             for clause, conditions in self.spec.claims[claim_id].refuted_by.items()
-            if any(all(matches(e, st) for e, st in cond.items()) for cond in conditions)
+            if any(self._condition_met(claim_id, cond, parts) for cond in conditions)
         )
+
+    def _condition_met(
+        self, claim_id: str, condition: Mapping[str, list[str]], parts: Mapping[str, str]
+    ) -> bool:
+        """Every entity of the claim in one of its listed states (``twin``: some confusable twin of
+        the claim's part is)."""
+        entities = self.kb.claim(claim_id).entities
+
+        def state_in(entity: str, states: list[str]) -> bool:
+            if entity == "twin":
+                main = entities.get("part")
+                return main is not None and any(parts.get(t, ABSENT) in states for t in self.twins(main))
+            return parts.get(entities[entity], ABSENT) in states
+
+        return all(state_in(e, st) for e, st in condition.items())
 
     def region(self, attach_part: str | None, name: str) -> RegionSpec:
         """A named region of a part, or of the world when ``attach_part`` is None."""
