@@ -123,7 +123,9 @@ class HandlingConfig(_Config):
     """When a part counts as in the operator's hand (``handling.HeldParts``): lifted - seen on
     ``rest_frames`` frames from ``min_confidence``, then not seen for ``lost_frames`` while other
     parts stay in view, its last box ``border`` of the image clear of the edge; held for ``hold_s``
-    unless its family is seen again within ``back_within`` box diagonals of where it lay."""
+    unless its family is seen again within ``back_within`` box diagonals of where it lay. A part
+    seen within ``out_of_sight_s`` and not since is *out of sight*, the answer's fallback when no
+    lift was seen."""
 
     min_confidence: float = Field(default=0.3, ge=0.0, le=1.0)
     rest_frames: int = Field(default=5, ge=1)
@@ -131,6 +133,9 @@ class HandlingConfig(_Config):
     border: float = Field(default=0.03, ge=0.0, lt=0.5)
     hold_s: float = Field(default=8.0, ge=0.0)
     back_within: float = Field(default=0.5, gt=0.0)
+    # a part of the step at hand seen at most this long ago and not since is taken as the one in
+    # hand when no lift was seen (``HeldParts.out_of_sight``; 0: off)
+    out_of_sight_s: float = Field(default=4.0, ge=0.0)
 
 
 class HysteresisConfig(_Config):

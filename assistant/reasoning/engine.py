@@ -138,6 +138,7 @@ class ReasoningEngine:
             t=self.t,
             t0=self.t0 or 0.0,
             held=self.handling.held(self.t),
+            out_of_sight=self.handling.out_of_sight(self.t),
         )
 
     def current_step(self) -> str | None:

@@ -30,6 +30,17 @@ Asked on every frame of the replayed streams of seeds 1000-1009 (crops on; the t
 module; ``evaluate live`` reports it as ``identity_probe``), the answer named the carried part on
 0 of 345 named answers while a part was carried without this memory, 60 % of 411 with it; with no
 carry, 85 % and 84 % named a loose part in view.
+**Out of sight** (``out_of_sight``): most lifts go unseen - the part was seen too briefly to be at
+rest, near the border, or the whole view changed - and then the answer fell to the most confident
+loose part in view, which is never the one in hand (the simulated hand hides what it grips). So a
+part seen within ``out_of_sight_s`` (4 s) and not since is kept; the responder takes it only when
+it is a part of the step at hand (the one the operator needs next), after any lifted part and
+before the table, and says it as an inference ("most likely holding ... it left my view"). Tuning
+replays of seeds 1000-1009: named answers right while a part was carried 0.60 (236 of 396) ->
+0.88 (404 of 459), with nothing carried 0.84 -> 0.85 (window 2 s: 0.82 / 0.85; 6 s: 0.88 / 0.85).
+Any out-of-sight part rather than the step's: with nothing carried 0.78 (a part flickering out of
+view is not in hand).
+
 Tried and dropped: every rest frame read from 0.5 (carries 0.45: a part whose reading wavers was
 never lifted; a base part half hidden by the work on it is accounted for by the part over it
 instead); ``back_within`` 0.8 (0.48); a *carried* cue (a track moving against the median shift of
@@ -98,9 +109,17 @@ class HeldParts:
             if c.entities.get("part") in self._family_of and c.entities.get("target") in self._family_of
         }
         self._tracks: dict[int, _Track] = {}
+        self._last_seen: dict[str, tuple[float, Detection]] = {}  # label -> its latest sighting
+        self._latest = float("-inf")  # the latest frame's time
 
     def update(self, evidence: Evidence, t: float) -> None:
         cfg = self.config
+        self._latest = t
+        for d in evidence.detections:
+            if d.label in self._family_of and d.confidence >= cfg.min_confidence:
+                last = self._last_seen.get(d.label)
+                if last is None or last[0] < t or d.confidence > last[1].confidence:
+                    self._last_seen[d.label] = (t, d)
         seen: dict[int, Detection] = {}
         for d in evidence.detections:
             if d.track_id is None or d.label not in self._family_of or d.confidence < cfg.min_confidence:
@@ -191,6 +210,22 @@ class HeldParts:
             out.append(HeldPart(d.label, d.confidence, d.identity_margin, when))
         return tuple(out)
 
+    def out_of_sight(self, t: float) -> tuple[HeldPart, ...]:
+        """Parts seen within ``out_of_sight_s`` but not on the latest frame, the latest seen first
+        (each as its last detection read it). Whether or not a lift was seen: the responder takes
+        one only when it belongs to the step at hand (module docstring)."""
+        window = self.config.out_of_sight_s
+        gone = sorted(
+            ((when, label) for label, (when, _) in self._last_seen.items()
+             if when < self._latest and t - when <= window),
+            reverse=True,
+        )  # fmt: skip
+        out = []
+        for when, label in gone:
+            d = self._last_seen[label][1]
+            out.append(HeldPart(label, d.confidence, d.identity_margin, when))
+        return tuple(out)
+
     def holds_part_of(self, claim_id: str, t: float) -> bool:
         """A part of the claim's family is in hand (``held``): it may be going into its slot
         behind the hand right now."""
@@ -199,3 +234,5 @@ class HeldParts:
 
     def reset(self) -> None:
         self._tracks.clear()
+        self._last_seen.clear()
+        self._latest = float("-inf")

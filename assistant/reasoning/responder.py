@@ -191,10 +191,13 @@ class Responder:
         return self._finish(Response(text, "warning", None, (claim,), claim=claim), view)
 
     # -- intent handlers ---------------------------------------------------------------------------
-    def _held_detection(self, view: SessionView) -> Detection | HeldPart | None:
-        """The part the operator most likely holds: the latest one lifted out of view a moment ago
-        whose step is not complete (``view.held``, ``handling.py``: a hand hides most of what it
-        grips), else a loose part (its step not complete) in view, the most confident."""
+    def _held_detection(self, view: SessionView) -> tuple[Detection | HeldPart | None, bool]:
+        """The part the operator most likely holds, and whether only its step says so: the latest one
+        lifted out of view a moment ago whose step is not complete (``view.held``, ``handling.py``:
+        a hand hides most of what it grips); else a part of the step at hand seen a moment ago and
+        not since (``view.out_of_sight``: the lift went unseen, and the part the step needs is the
+        one the operator picks up); else a loose part (its step not complete) in view, the most
+        confident."""
 
         def loose(label: str) -> int:
             steps = [s.id for s in self.kb.steps if label in s.parts]
@@ -202,26 +205,33 @@ class Responder:
 
         in_hand = next((h for h in view.held if loose(h.label)), None)
         if in_hand is not None:
-            return in_hand
+            return in_hand, False
+        current = view.current_step()
+        if current is not None:
+            needed = self.kb.step(current).parts
+            gone = next((h for h in view.out_of_sight if h.label in needed), None)
+            if gone is not None:
+                return gone, True
         if view.evidence is None:
-            return None
+            return None, False
         known = {p.id for p in self.kb.parts}
         dets = [d for d in view.evidence.detections if d.label in known]
         if not dets:
-            return None
-        return max(dets, key=lambda d: (loose(d.label), d.confidence))
+            return None, False
+        return max(dets, key=lambda d: (loose(d.label), d.confidence)), False
 
-    def _identify(self, view: SessionView, intent_name: str) -> tuple[str | None, Response | None]:
-        """Part id of the held part, or a hedged answer when identity is not clear enough."""
+    def _identify(self, view: SessionView, intent_name: str) -> tuple[str | None, Response | None, bool]:
+        """Part id of the held part (and whether it is only inferred from the step at hand: out of
+        sight, no lift seen), or a hedged answer when identity is not clear enough."""
         w, cfg = self.words, self.config
-        det = self._held_detection(view)
+        det, unseen = self._held_detection(view)
         if det is None:
             return None, self.clarify(
                 "I can't see a part clearly. Hold it up in front of the camera.", (), intent_name
-            )
+            ), False  # fmt: skip
         confident = det.confidence >= cfg.identity_confidence and det.identity_margin >= cfg.identity_margin
         if confident:
-            return det.label, None
+            return det.label, None, unseen
         twins = tuple(self.kb.part(det.label).confusable_with)
         options = (det.label, *twins)
         names = " or the ".join(w.part_name(p) for p in options)
@@ -233,17 +243,21 @@ class Responder:
         look = w.identity_cue()
         if look:
             text += f" Show me {look}."
-        return None, self.clarify(text, options, intent_name)
+        return None, self.clarify(text, options, intent_name), unseen
 
     def _part_query(self, intent: IntentLike, view: SessionView) -> Response:
         w = self.words
         part = intent.slots.part
         if part is None:
-            part, hedge = self._identify(view, intent.name)
+            part, hedge, unseen = self._identify(view, intent.name)
             if part is None:
                 assert hedge is not None
                 return hedge
-            lead = f"It looks like the {w.part_name(part)}"
+            lead = (
+                f"You are most likely holding the {w.part_name(part)} (it left my view a moment ago)"
+                if unseen
+                else f"It looks like the {w.part_name(part)}"
+            )
         else:
             lead = f"That is the {w.part_name(part)}"
         p = self.kb.part(part)
@@ -257,7 +271,7 @@ class Responder:
         w = self.words
         part = intent.slots.part
         if part is None:
-            part, hedge = self._identify(view, intent.name)
+            part, hedge, _ = self._identify(view, intent.name)
             if part is None:
                 current = view.current_step()
                 parts = self.kb.step(current).parts if current is not None else []

@@ -77,6 +77,7 @@ class SessionView:
     t: float = 0.0
     t0: float = 0.0  # session start, for "at 1:05" times
     held: tuple[HeldPart, ...] = ()  # parts lifted out of view a moment ago, the latest first (``handling``)
+    out_of_sight: tuple[HeldPart, ...] = ()  # parts seen a moment ago and not since, the latest first
 
     def current_step(self) -> str | None:
         """Top proposal unless it is already complete; None when every step is complete."""

@@ -551,6 +551,77 @@ def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_tab
     assert intent.name == "part_query" and r.text.startswith("It looks like the small gear"), r.text
 
 
+@pytest.mark.parametrize(
+    ("wait_s", "named"),
+    [
+        (1.0, "You are most likely holding the small gear"),  # no lift seen: the step's part, gone
+        (6.0, "It looks like the cover"),  # gone longer than out_of_sight_s: the table again
+    ],
+)
+def test_which_part_am_i_holding_names_the_step_part_that_just_left_the_view(
+    wait_s: float, named: str
+) -> None:
+    """The small gear, the part of the step at hand, is seen for two frames only (too briefly to be
+    read as lifted) and then not again, while the cover lies on the table: the hand took it out of
+    view, so the answer is the small gear, said as an inference; once out_of_sight_s has passed,
+    the most confident loose part in view again (``handling.HeldParts.out_of_sight``)."""
+    from protocols import Detection, Evidence
+
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    cover, gear = (
+        Detection(label=label, class_id=k, box=box, confidence=conf, identity_margin=0.7, track_id=k)
+        for k, (label, box, conf) in enumerate(
+            [("cover_t5", (300, 100, 420, 170), 0.95), ("small_gear_t2", (320, 240, 370, 290), 0.8)]
+        )
+    )
+    assert "small_gear_t2" in kb.step(engine.current_step() or "").parts
+    t = 0.0
+    for dets in [[cover]] * 8 + [[cover, gear]] * 2 + [[cover]] * 3:
+        t += 0.1
+        engine.on_evidence(Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=dets))
+    assert engine.view().held == ()  # no lift was seen
+    t += wait_s
+    engine.on_evidence(Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=[cover]))
+    intent, r = say(engine, "which part am I holding?", t + 0.05)
+    assert intent.name == "part_query" and r.text.startswith(named), r.text
+
+
+def test_a_part_of_another_step_out_of_sight_is_not_taken_for_the_one_in_hand() -> None:
+    """Only the step at hand's parts are inferred: the cover (step 4) flickering out of view while
+    the small gear's step is at hand leaves the answer to what is in view."""
+    from protocols import Detection, Evidence
+
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    cover = Detection(
+        label="cover_t5",
+        class_id=0,
+        box=(300, 100, 420, 170),
+        confidence=0.95,
+        identity_margin=0.7,
+        track_id=0,
+    )
+    twin = Detection(
+        label="small_gear_t8",
+        class_id=1,
+        box=(320, 240, 370, 290),
+        confidence=0.9,
+        identity_margin=0.7,
+        track_id=1,
+    )
+    t = 0.0
+    for dets in [[twin, cover]] * 2 + [[twin]] * 2:
+        t += 0.1
+        engine.on_evidence(Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=dets))
+    assert [h.label for h in engine.view().out_of_sight] == ["cover_t5"]
+    _, r = say(engine, "which part am I holding?", t + 0.05)
+    assert r.text.startswith("It looks like the"), r.text
+    assert "most likely holding" not in r.text
+
+
 @pytest.mark.parametrize("hold", [True, False])
 def test_an_empty_slot_does_not_contradict_a_claim_while_its_part_is_in_hand(hold: bool) -> None:
     """The small gear lifted out of view (``handling.py``), then its slot read empty: the hand that

@@ -128,3 +128,24 @@ def test_the_reading_of_a_lifted_part_is_its_most_confident_recent_detection() -
     (h,) = _run(frames).held(1.0)
     assert h.label == "small_gear_t2"
     assert (h.confidence, h.identity_margin) == pytest.approx((0.88, 0.4))
+
+
+def test_a_part_seen_a_moment_ago_and_not_since_is_out_of_sight_for_a_while() -> None:
+    """``out_of_sight`` lists every part seen within ``out_of_sight_s`` and not on the latest frame,
+    lift or no lift, the latest seen first, each as its last detection read it."""
+    frames = [_frame([_gear(conf=0.7), _cover()])] * 2 + [_frame([_cover()])] + [_frame([])]
+    held = _run(frames)  # gear last seen at 0.1, cover at 0.2, nothing at 0.3
+    gone = held.out_of_sight(0.3)
+    assert [(g.label, g.since) for g in gone] == [
+        ("cover_t5", pytest.approx(0.2)),
+        ("small_gear_t2", pytest.approx(0.1)),
+    ]
+    assert gone[1].confidence == pytest.approx(0.7)
+    window = HandlingConfig().out_of_sight_s
+    assert [g.label for g in held.out_of_sight(0.1 + window + 0.05)] == ["cover_t5"]  # the gear expired
+    assert held.out_of_sight(0.2 + window + 0.05) == ()
+    assert _run(frames[:2]).out_of_sight(0.1) == ()  # seen on the latest frame: in view, not out of sight
+    assert _run(frames, HandlingConfig(out_of_sight_s=0.0)).out_of_sight(0.3) == ()  # off
+    assert _run([_frame([_gear(conf=0.2)]), _frame([])]).out_of_sight(0.1) == ()  # below min_confidence
+    held.reset()
+    assert held.out_of_sight(0.3) == ()
