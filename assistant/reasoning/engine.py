@@ -245,15 +245,39 @@ class ReasoningEngine:
                 continue  # warned once already: a contradiction seen again is not news until resolved
             response = self.responder.on_change(change.claim, change.before, change.after, self.view())
             if response is not None:
-                responses.append(response)
                 if change.after == ClaimState.CONTRADICTED and self.config.warn_once:
                     self._warned[change.claim] = t
+                if response.kind == "warning" and self._said_already(change.claim, responses, t):
+                    continue
+                responses.append(response)
         request = self._dwell_requests(t)
         if request is not None:
             responses.append(request)
         if responses:
             self._said(responses[-1])
         return FrameUpdate(t, proposal, MappingProxyType(verdicts), tuple(changes), tuple(responses))
+
+    def _warning_subject(self, claim: str) -> str:
+        """What a contradiction warning about ``claim`` says is wrong: the contradicted prerequisite
+        that blocks it ("Hold on: it does not look like the housing is on the fixture"), else the
+        claim itself (``Responder.on_change``)."""
+        verdict = self.verdicts.get(claim)
+        if verdict is not None and not verdict.admissible and verdict.blocking:
+            return verdict.blocking[0]
+        return claim
+
+    def _said_already(self, claim: str, responses: list[Response], t: float) -> bool:
+        """A warning that repeats one the operator hears on this frame or heard less than
+        ``rewarn_after_s`` ago, about the same problem: a claim blocked by its contradicted
+        prerequisite is warned about as that prerequisite, which its own warning has just named
+        (on the streams of seeds 1000-1009, 1800-1909 and 2000-2009, 9 of 13 "Hold on" warnings
+        followed a warning about the same prerequisite within 5 s, 5 of them on the same frame)."""
+        subject = self._warning_subject(claim)
+        if any(r.kind == "warning" and r.claim is not None and self._warning_subject(r.claim) == subject
+               for r in responses):  # fmt: skip
+            return True
+        warned = self._warned.get(subject)
+        return subject != claim and warned is not None and 0.0 <= t - warned < self.config.rewarn_after_s
 
     def _warned_about(self, claim: str, evidence: Evidence) -> bool:
         """Warned about since it was last supported, unless its part has been put in its slot again

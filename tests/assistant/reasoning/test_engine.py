@@ -551,6 +551,29 @@ def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_tab
     assert intent.name == "part_query" and r.text.startswith("It looks like the small gear"), r.text
 
 
+@pytest.mark.parametrize("preset", ["live", "default"])
+def test_a_missing_prerequisite_is_warned_about_once_not_again_for_each_step_it_blocks(preset: str) -> None:
+    """The demo's start: no housing on the fixture, so the housing claim is contradicted and the
+    gear claims, blocked by it, are contradicted too on the same frame. The operator hears "Check
+    this: it does not look like the type-5 housing is on the fixture" once, not a second "Hold on:
+    it does not look like the type-5 housing is on the fixture. Place the housing first." as well
+    (``ReasoningEngine._said_already``); the blocked claims count as warned."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb, ReasoningConfig.live() if preset == "live" else ReasoningConfig())
+    claims = refuted(kb, "housing_placed") | refuted(kb, "small_gear_inserted")
+    said = []
+    t = 0.0
+    for _ in range(10):
+        t += 0.1
+        said += [r for r in engine.on_evidence(evidence(t, claims)).responses if r.kind == "warning"]
+    assert engine.memory.state("housing_placed") == ClaimState.CONTRADICTED
+    assert engine.memory.state("small_gear_inserted") == ClaimState.CONTRADICTED
+    blocked = engine.verdicts["small_gear_inserted"]
+    assert not blocked.admissible and blocked.blocking[0] == "housing_placed"  # the "Hold on" case
+    assert [r.text.split(":")[0] for r in said] == ["Check this"], [r.text for r in said]
+    assert "housing is on the fixture" in said[0].text
+
+
 @pytest.mark.parametrize(
     ("wait_s", "named"),
     [
