@@ -243,6 +243,8 @@ class ReasoningEngine:
                 self._warned.pop(change.claim, None)
             elif change.after == ClaimState.CONTRADICTED and self._warned_about(change.claim, evidence):
                 continue  # warned once already: a contradiction seen again is not news until resolved
+            elif change.after == ClaimState.CONTRADICTED and self._not_placed_yet(change):
+                continue  # the part is not in its slot yet: the step is not done, not done wrong
             response = self.responder.on_change(change.claim, change.before, change.after, self.view())
             if response is not None:
                 if change.after == ClaimState.CONTRADICTED and self.config.warn_once:
@@ -256,6 +258,11 @@ class ReasoningEngine:
         if responses:
             self._said(responses[-1])
         return FrameUpdate(t, proposal, MappingProxyType(verdicts), tuple(changes), tuple(responses))
+
+    def _not_placed_yet(self, change: ClaimChange) -> bool:
+        """``quiet_until_placed``: a claim turning contradicted that was never supported, and whose
+        slot this frame sees empty, is a step not done yet."""
+        return self.config.quiet_until_placed and self.view().not_placed_yet(change.claim)
 
     def _warning_subject(self, claim: str) -> str:
         """What a contradiction warning about ``claim`` says is wrong: the contradicted prerequisite

@@ -302,7 +302,12 @@ class Responder:
             return Response(w.all_done(memory), "answer", grounded_on=claims, asserted=claims)
         step = self.kb.step(sid)
         pre_claims = tuple(c for p in step.preconditions for c in self.kb.step(p).claims)
-        bad = [c for c in step.claims if memory.state(c) == ClaimState.CONTRADICTED]
+        # a claim contradicted only because its part is not in place yet is the step itself, not a fix
+        bad = [
+            c
+            for c in step.claims
+            if memory.state(c) == ClaimState.CONTRADICTED and not view.not_placed_yet(c)
+        ]
         text = f"Step {w.step_number(sid)} of {len(self.kb.steps)}: {step.name}. {step.guidance}"
         kind: ResponseKind = "guidance"
         if bad:

@@ -13,7 +13,7 @@ from typing import Any, Literal, Protocol
 from assistant.reasoning.handling import HeldPart
 from assistant.reasoning.memory import Memory
 from assistant.reasoning.proposal import Proposal
-from assistant.reasoning.states import Verdict
+from assistant.reasoning.states import ClaimState, Verdict
 from protocols import Evidence
 
 __all__ = ["IntentLike", "Phraser", "Response", "ResponseKind", "SessionView"]
@@ -78,6 +78,17 @@ class SessionView:
     t0: float = 0.0  # session start, for "at 1:05" times
     held: tuple[HeldPart, ...] = ()  # parts lifted out of view a moment ago, the latest first (``handling``)
     out_of_sight: tuple[HeldPart, ...] = ()  # parts seen a moment ago and not since, the latest first
+
+    def not_placed_yet(self, claim_id: str) -> bool:
+        """A contradicted claim never supported whose slot the latest frame sees empty: a step not
+        done yet rather than one done wrong (no "Check this", no "First fix this"). A slot not seen
+        (``slot_occupied`` None: no target in view, or a claim without one) says nothing."""
+        if self.memory.state(claim_id) != ClaimState.CONTRADICTED or self.evidence is None:
+            return False
+        seen = self.evidence.claims.get(claim_id)
+        if seen is None or seen.slot_occupied is not False:
+            return False
+        return not any(h.claim == claim_id and h.after == ClaimState.SUPPORTED for h in self.memory.history)
 
     def current_step(self) -> str | None:
         """Top proposal unless it is already complete; None when every step is complete."""

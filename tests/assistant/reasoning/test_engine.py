@@ -238,9 +238,13 @@ def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again(
     """random_1607 of the simulated cell: the empty slot was warned about at the start, the small
     gear then went onto the wrong shaft, and nothing was said. A part in its slot again is news; a
     slot read empty again is not (random_1105: a cover just lowered, missed by the detector), nor
-    a placement within ``rewarn_after_s`` of the last warning."""
+    a placement within ``rewarn_after_s`` of the last warning. (With ``quiet_until_placed`` off: the
+    live preset says nothing about the empty slot, next test.)"""
     kb = gearbox()
-    engine = ReasoningEngine(kb, ReasoningConfig.live().model_copy(update={"rewarn_after_s": rewarn_after_s}))
+    config = ReasoningConfig.live().model_copy(
+        update={"rewarn_after_s": rewarn_after_s, "quiet_until_placed": False}
+    )
+    engine = ReasoningEngine(kb, config)
     t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
     claim = "small_gear_inserted"
 
@@ -269,6 +273,68 @@ def test_a_part_put_in_its_slot_again_and_still_wrong_is_warned_about_again(
     assert warnings(True, 10) == news  # the gear put in, and wrong: news (some 7 s after the warning)
     hidden(15)
     assert warnings(True, 10) == 0  # the same placement seen again
+
+
+def test_live_an_empty_slot_is_work_not_done_yet_and_the_part_put_in_wrong_is_warned_about() -> None:
+    """``quiet_until_placed`` (the live preset): the small gear's slot seen empty contradicts its
+    claim but is a step not done yet - no "Check this" -; the gear put in and still wrong is warned
+    about at once, whatever ``rewarn_after_s``. A claim that was supported and then reads its slot
+    empty (the gear taken out again) is warned about, and a slot not seen (no target) too."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb, ReasoningConfig.live().model_copy(update={"rewarn_after_s": 60.0}))
+    t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
+    claim = "small_gear_inserted"
+
+    def warnings(claims: dict, occupied: bool | None, n: int = 10) -> int:
+        nonlocal t
+        count = 0
+        for _ in range(n):
+            t += 0.1
+            ev = evidence(t, holding(kb, "housing_placed") | claims)
+            ev.claims[claim] = ev.claims[claim].model_copy(update={"slot_occupied": occupied})
+            update = engine.on_evidence(ev)
+            count += sum(r.kind == "warning" and r.claim == claim for r in update.responses)
+        return count
+
+    assert warnings(refuted(kb, claim), False) == 0  # not done yet
+    assert engine.memory.state(claim) == ClaimState.CONTRADICTED
+    t = _frames(engine, t, 15, holding(kb, "housing_placed"))  # the hand over the slot
+    assert warnings(refuted(kb, claim), True) == 1  # put in, and wrong
+    t = _frames(engine, t, 15, holding(kb, "housing_placed"))
+    assert warnings(holding(kb, claim), True) == 0  # put right
+    assert engine.memory.state(claim) == ClaimState.SUPPORTED
+    assert warnings(refuted(kb, claim), False) == 1  # taken out again: a regression is news
+
+    fresh = ReasoningEngine(kb, ReasoningConfig.live())
+    t = _frames(fresh, 0.0, 8, holding(kb, "housing_placed"))
+    said = []
+    for _ in range(10):
+        t += 0.1
+        ev = evidence(t, holding(kb, "housing_placed") | refuted(kb, claim))
+        ev.claims[claim] = ev.claims[claim].model_copy(update={"slot_occupied": None})  # not seen
+        said += [r for r in fresh.on_evidence(ev).responses if r.kind == "warning" and r.claim == claim]
+    assert len(said) == 1
+
+
+@pytest.mark.parametrize(("occupied", "fix"), [(False, False), (True, True), (None, True)])
+def test_next_step_says_first_fix_this_only_for_work_done_wrong(occupied: bool | None, fix: bool) -> None:
+    """ "What is the next step?" with the small gear's claim contradicted: "First fix this" when its
+    slot holds a part (done wrong) or is not seen, not when the slot is seen empty (not done yet:
+    ``SessionView.not_placed_yet``)."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb, ReasoningConfig.live())
+    t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
+    claim = "small_gear_inserted"
+    for _ in range(8):
+        t += 0.1
+        ev = evidence(t, holding(kb, "housing_placed") | refuted(kb, claim))
+        ev.claims[claim] = ev.claims[claim].model_copy(update={"slot_occupied": occupied})
+        engine.on_evidence(ev)
+    assert engine.memory.state(claim) == ClaimState.CONTRADICTED
+    assert engine.view().not_placed_yet(claim) is (occupied is False)
+    _, r = say(engine, "what is the next step?", t + 0.05)
+    assert r.text.startswith("First fix this") is fix, r.text
+    assert "small gear" in r.text
 
 
 def test_verify_all_claims_shows_hidden_work_as_insufficient_but_remembers_it() -> None:
