@@ -139,6 +139,7 @@ class ReasoningEngine:
             t0=self.t0 or 0.0,
             held=self.handling.held(self.t),
             out_of_sight=self.handling.out_of_sight(self.t),
+            on_target=self.handling.on_target(),
         )
 
     def current_step(self) -> str | None:

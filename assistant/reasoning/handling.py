@@ -93,6 +93,10 @@ def _centre(box: tuple[float, float, float, float]) -> _Point:
     return (box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0
 
 
+def _inside(point: _Point, box: tuple[float, float, float, float]) -> bool:
+    return box[0] <= point[0] <= box[2] and box[1] <= point[1] <= box[3]
+
+
 def _diagonal(box: tuple[float, float, float, float]) -> float:
     return max(1.0, float(np.hypot(box[2] - box[0], box[3] - box[1])))
 
@@ -111,15 +115,33 @@ class HeldParts:
         self._tracks: dict[int, _Track] = {}
         self._last_seen: dict[str, tuple[float, Detection]] = {}  # label -> its latest sighting
         self._latest = float("-inf")  # the latest frame's time
+        self._on_target: frozenset[str] = frozenset()  # claims whose part family lies on the target
 
     def update(self, evidence: Evidence, t: float) -> None:
         cfg = self.config
         self._latest = t
-        for d in evidence.detections:
-            if d.label in self._family_of and d.confidence >= cfg.min_confidence:
-                last = self._last_seen.get(d.label)
-                if last is None or last[0] < t or d.confidence > last[1].confidence:
-                    self._last_seen[d.label] = (t, d)
+        sure = [
+            d
+            for d in evidence.detections
+            if d.label in self._family_of and d.confidence >= cfg.min_confidence
+        ]
+        for d in sure:
+            last = self._last_seen.get(d.label)
+            if last is None or last[0] < t or d.confidence > last[1].confidence:
+                self._last_seen[d.label] = (t, d)
+        self._on_target = frozenset(
+            cid
+            for cid, (part, target) in self._slot_of_claim.items()
+            if any(
+                self._family_of[p.label] == part
+                and any(
+                    self._family_of[g.label] == target and _inside(_centre(p.box), g.box)
+                    for g in sure
+                    if g is not p
+                )
+                for p in sure
+            )
+        )
         seen: dict[int, Detection] = {}
         for d in evidence.detections:
             if d.track_id is None or d.label not in self._family_of or d.confidence < cfg.min_confidence:
@@ -210,6 +232,12 @@ class HeldParts:
             out.append(HeldPart(d.label, d.confidence, d.identity_margin, when))
         return tuple(out)
 
+    def on_target(self) -> frozenset[str]:
+        """Claims (with a part and a target) whose part's family is boxed on the target on the
+        latest frame, the box's centre inside a box of the target's family: the part is on the
+        workpiece, maybe in another slot or a look-alike - work done, if perhaps done wrong."""
+        return self._on_target
+
     def out_of_sight(self, t: float) -> tuple[HeldPart, ...]:
         """Parts seen within ``out_of_sight_s`` but not on the latest frame, the latest seen first
         (each as its last detection read it). Whether or not a lift was seen: the responder takes
@@ -236,3 +264,4 @@ class HeldParts:
         self._tracks.clear()
         self._last_seen.clear()
         self._latest = float("-inf")
+        self._on_target = frozenset()

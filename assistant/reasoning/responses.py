@@ -78,12 +78,17 @@ class SessionView:
     t0: float = 0.0  # session start, for "at 1:05" times
     held: tuple[HeldPart, ...] = ()  # parts lifted out of view a moment ago, the latest first (``handling``)
     out_of_sight: tuple[HeldPart, ...] = ()  # parts seen a moment ago and not since, the latest first
+    on_target: frozenset[str] = frozenset()  # claims whose part family is boxed on the target now
 
     def not_placed_yet(self, claim_id: str) -> bool:
-        """A contradicted claim never supported whose slot the latest frame sees empty: a step not
-        done yet rather than one done wrong (no "Check this", no "First fix this"). A slot not seen
-        (``slot_occupied`` None: no target in view, or a claim without one) says nothing."""
+        """A contradicted claim never supported whose slot the latest frame sees empty and whose
+        part is nowhere on the target: a step not done yet rather than one done wrong (no "Check
+        this", no "First fix this"). A slot not seen (``slot_occupied`` None: no target in view, or
+        a claim without one) says nothing; a part on the target outside its slot (another shaft,
+        ``on_target``) is work done wrong."""
         if self.memory.state(claim_id) != ClaimState.CONTRADICTED or self.evidence is None:
+            return False
+        if claim_id in self.on_target:
             return False
         seen = self.evidence.claims.get(claim_id)
         if seen is None or seen.slot_occupied is not False:

@@ -279,7 +279,8 @@ def test_live_an_empty_slot_is_work_not_done_yet_and_the_part_put_in_wrong_is_wa
     """``quiet_until_placed`` (the live preset): the small gear's slot seen empty contradicts its
     claim but is a step not done yet - no "Check this" -; the gear put in and still wrong is warned
     about at once, whatever ``rewarn_after_s``. A claim that was supported and then reads its slot
-    empty (the gear taken out again) is warned about, and a slot not seen (no target) too."""
+    empty (the gear taken out again) is warned about, and so are a slot not seen (no target) and a
+    gear boxed on the housing outside its slot (random_2001: on the other shaft)."""
     kb = gearbox()
     engine = ReasoningEngine(kb, ReasoningConfig.live().model_copy(update={"rewarn_after_s": 60.0}))
     t = _frames(engine, 0.0, 8, holding(kb, "housing_placed"))
@@ -304,6 +305,25 @@ def test_live_an_empty_slot_is_work_not_done_yet_and_the_part_put_in_wrong_is_wa
     assert warnings(holding(kb, claim), True) == 0  # put right
     assert engine.memory.state(claim) == ClaimState.SUPPORTED
     assert warnings(refuted(kb, claim), False) == 1  # taken out again: a regression is news
+
+    from protocols import Detection
+
+    shaft = ReasoningEngine(kb, ReasoningConfig.live())  # on the other shaft: on the housing, wrong
+    t = _frames(shaft, 0.0, 8, holding(kb, "housing_placed"))
+    boxes = [
+        Detection(label="housing_t5", class_id=0, box=(150, 100, 290, 200), confidence=0.9, track_id=1),
+        Detection(label="small_gear_t2", class_id=1, box=(250, 130, 280, 160), confidence=0.8, track_id=2),
+    ]
+    warned = []
+    for _ in range(10):
+        t += 0.1
+        ev = evidence(t, holding(kb, "housing_placed") | refuted(kb, claim)).model_copy(
+            update={"detections": boxes}
+        )
+        ev.claims[claim] = ev.claims[claim].model_copy(update={"slot_occupied": False})
+        warned += [r for r in shaft.on_evidence(ev).responses if r.kind == "warning" and r.claim == claim]
+    assert claim in shaft.view().on_target and not shaft.view().not_placed_yet(claim)
+    assert len(warned) == 1
 
     fresh = ReasoningEngine(kb, ReasoningConfig.live())
     t = _frames(fresh, 0.0, 8, holding(kb, "housing_placed"))

@@ -149,3 +149,18 @@ def test_a_part_seen_a_moment_ago_and_not_since_is_out_of_sight_for_a_while() ->
     assert _run([_frame([_gear(conf=0.2)]), _frame([])]).out_of_sight(0.1) == ()  # below min_confidence
     held.reset()
     assert held.out_of_sight(0.3) == ()
+
+
+def test_a_part_boxed_on_its_target_is_on_target_wherever_it_sits() -> None:
+    """``on_target``: the claims whose part family has a box centred inside a box of the target's
+    family on the latest frame (a gear on either shaft of the housing, a look-alike too); a gear
+    beside the housing, or a box below ``min_confidence``, is not."""
+    on = _det("small_gear_t8", (200.0, 130.0, 240.0, 170.0), 1)  # a look-alike inside the housing
+    beside = _gear((300.0, 130.0, 340.0, 170.0))
+    assert "small_gear_inserted" in _run([_frame([_det("housing_t5", HOUSING, 3), on])]).on_target()
+    assert _run([_frame([_det("housing_t5", HOUSING, 3), beside])]).on_target() == frozenset()
+    faint = _det("small_gear_t2", (200.0, 130.0, 240.0, 170.0), 1, conf=0.2)
+    assert _run([_frame([_det("housing_t5", HOUSING, 3), faint])]).on_target() == frozenset()
+    assert _run([_frame([on])]).on_target() == frozenset()  # no target seen
+    held = _run([_frame([_det("housing_t5", HOUSING, 3), on]), _frame([])])
+    assert held.on_target() == frozenset()  # the latest frame counts
