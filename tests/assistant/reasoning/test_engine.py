@@ -615,10 +615,10 @@ def test_a_frame_that_sees_nothing_of_a_claim_does_not_settle_it(decide_unobserv
         assert engine.verdicts["small_gear_inserted"].reason == VerdictReason.WEAK
 
 
-def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_table() -> None:
-    """The hand that picks up the small gear hides it; the cover stays in view on the table, read more
-    surely: the engine follows the lift, so the answer is the small gear (``handling.py``)."""
-    from protocols import Detection, Evidence
+def _housing_placed_cover_and_gear():
+    """An engine with the housing placed (step 2 at hand), and boxes of the cover on the table and
+    of the small gear."""
+    from protocols import Detection
 
     kb = gearbox()
     engine = ReasoningEngine(kb)
@@ -629,6 +629,15 @@ def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_tab
             [("cover_t5", (300, 100, 420, 170), 0.95), ("small_gear_t2", (320, 240, 370, 290), 0.8)]
         )
     )
+    return kb, engine, cover, gear
+
+
+def test_which_part_am_i_holding_names_the_part_the_hand_took_not_one_on_the_table() -> None:
+    """The hand that picks up the small gear hides it; the cover stays in view on the table, read more
+    surely: the engine follows the lift, so the answer is the small gear (``handling.py``)."""
+    from protocols import Evidence
+
+    _, engine, cover, gear = _housing_placed_cover_and_gear()
     t = 0.0
     for dets in [[cover, gear]] * 8 + [[cover]] * 10:
         t += 0.1
@@ -674,17 +683,9 @@ def test_which_part_am_i_holding_names_the_step_part_that_just_left_the_view(
     read as lifted) and then not again, while the cover lies on the table: the hand took it out of
     view, so the answer is the small gear, said as an inference; once out_of_sight_s has passed,
     the most confident loose part in view again (``handling.HeldParts.out_of_sight``)."""
-    from protocols import Detection, Evidence
+    from protocols import Evidence
 
-    kb = gearbox()
-    engine = ReasoningEngine(kb)
-    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
-    cover, gear = (
-        Detection(label=label, class_id=k, box=box, confidence=conf, identity_margin=0.7, track_id=k)
-        for k, (label, box, conf) in enumerate(
-            [("cover_t5", (300, 100, 420, 170), 0.95), ("small_gear_t2", (320, 240, 370, 290), 0.8)]
-        )
-    )
+    kb, engine, cover, gear = _housing_placed_cover_and_gear()
     assert "small_gear_t2" in kb.step(engine.current_step() or "").parts
     t = 0.0
     for dets in [[cover]] * 8 + [[cover, gear]] * 2 + [[cover]] * 3:
@@ -700,27 +701,10 @@ def test_which_part_am_i_holding_names_the_step_part_that_just_left_the_view(
 def test_a_part_of_another_step_out_of_sight_is_not_taken_for_the_one_in_hand() -> None:
     """Only the step at hand's parts are inferred: the cover (step 4) flickering out of view while
     the small gear's step is at hand leaves the answer to what is in view."""
-    from protocols import Detection, Evidence
+    from protocols import Evidence
 
-    kb = gearbox()
-    engine = ReasoningEngine(kb)
-    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
-    cover = Detection(
-        label="cover_t5",
-        class_id=0,
-        box=(300, 100, 420, 170),
-        confidence=0.95,
-        identity_margin=0.7,
-        track_id=0,
-    )
-    twin = Detection(
-        label="small_gear_t8",
-        class_id=1,
-        box=(320, 240, 370, 290),
-        confidence=0.9,
-        identity_margin=0.7,
-        track_id=1,
-    )
+    _, engine, cover, gear = _housing_placed_cover_and_gear()
+    twin = gear.model_copy(update={"label": "small_gear_t8", "confidence": 0.9})  # the look-alike
     t = 0.0
     for dets in [[twin, cover]] * 2 + [[twin]] * 2:
         t += 0.1
