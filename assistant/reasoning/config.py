@@ -174,9 +174,10 @@ class ReasoningConfig(_Config):
     # ... and not again within this long of the last warning about it (in the simulated demo a cover
     # on the table, read on the housing for a moment 3.8 s after its warning, was warned about twice)
     rewarn_after_s: float = Field(default=5.0, ge=0.0)
-    # A contradiction of a claim never supported whose slot is seen empty is work not done yet, not
-    # work done wrong: not warned about (and not counted as warned, so the part put in wrong later
-    # is). A regression from supported, and a claim whose slot is not seen, are warned as before.
+    # A contradiction of a claim never supported whose slot is seen empty, its part nowhere on the
+    # target, is work not done yet, not work done wrong: not warned about (and not counted as
+    # warned, so the part put in wrong later is; ``SessionView.not_placed_yet``). A regression from
+    # supported, a slot not seen and a part on the target outside its slot are warned as before.
     quiet_until_placed: bool = False
     # A visual contradiction falls back to insufficient when the claim is no longer decidable.
     release_contradictions: bool = False

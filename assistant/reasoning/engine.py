@@ -261,8 +261,8 @@ class ReasoningEngine:
         return FrameUpdate(t, proposal, MappingProxyType(verdicts), tuple(changes), tuple(responses))
 
     def _not_placed_yet(self, change: ClaimChange) -> bool:
-        """``quiet_until_placed``: a claim turning contradicted that was never supported, and whose
-        slot this frame sees empty, is a step not done yet."""
+        """``quiet_until_placed``: a claim turning contradicted that is a step not done yet rather
+        than one done wrong (``SessionView.not_placed_yet``)."""
         return self.config.quiet_until_placed and self.view().not_placed_yet(change.claim)
 
     def _warning_subject(self, claim: str) -> str:

@@ -41,6 +41,11 @@ replays of seeds 1000-1009: named answers right while a part was carried 0.60 (2
 Any out-of-sight part rather than the step's: with nothing carried 0.78 (a part flickering out of
 view is not in hand).
 
+**On target** (``on_target``): the claims whose part's family has a box centred on a box of the
+target's family on the latest frame - the part is on the workpiece, in its slot or not. The engine
+reads it to tell a step not done yet from one done wrong (``SessionView.not_placed_yet``): a gear on
+the other shaft reads its own slot empty, but it has been put in.
+
 Tried and dropped: every rest frame read from 0.5 (carries 0.45: a part whose reading wavers was
 never lifted; a base part half hidden by the work on it is accounted for by the part over it
 instead); ``back_within`` 0.8 (0.48); a *carried* cue (a track moving against the median shift of

@@ -176,6 +176,10 @@ class Memory:
     def insufficient(self) -> list[str]:
         return self.in_state(ClaimState.INSUFFICIENT)
 
+    def was_supported(self, claim_id: str) -> bool:
+        """Whether the claim has been supported at some time in this session (its history)."""
+        return any(c.claim == claim_id and c.after == ClaimState.SUPPORTED for c in self.history)
+
     def label_held(self, claim_id: str) -> bool:
         hold = self._holds.get(claim_id)
         return hold is not None and not hold.released

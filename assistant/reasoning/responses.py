@@ -93,7 +93,7 @@ class SessionView:
         seen = self.evidence.claims.get(claim_id)
         if seen is None or seen.slot_occupied is not False:
             return False
-        return not any(h.claim == claim_id and h.after == ClaimState.SUPPORTED for h in self.memory.history)
+        return not self.memory.was_supported(claim_id)
 
     def current_step(self) -> str | None:
         """Top proposal unless it is already complete; None when every step is complete."""

@@ -49,6 +49,16 @@ def test_visual_contradiction_replaces_support() -> None:
     assert m.state("housing_placed") == C and m.first_open_step() == "S1"
 
 
+def test_was_supported_remembers_support_that_was_later_replaced() -> None:
+    m = Memory(gearbox())
+    m.apply_verdict(verdict("housing_placed", C), 1.0)
+    assert not m.was_supported("housing_placed")
+    m.apply_verdict(verdict("housing_placed", S), 2.0)
+    m.apply_verdict(verdict("housing_placed", C), 3.0)
+    assert m.state("housing_placed") == C and m.was_supported("housing_placed")
+    assert not m.was_supported("small_gear_inserted")
+
+
 def test_procedural_block_falls_back_when_the_gate_opens() -> None:
     m = Memory(gearbox())
     m.apply_verdict(verdict("small_gear_inserted", C, VerdictReason.BLOCKED), 1.0)
