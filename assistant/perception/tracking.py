@@ -12,6 +12,7 @@ detection's class distribution, not in the track.
 from __future__ import annotations
 
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -121,7 +122,36 @@ class Tracker:
         return dets, tracks
 
 
-class IdentityAccumulator:
+class _AlongTracks:
+    """What an accumulator keeps per live track, with its ``keep`` share in [0, 1) (0: off)."""
+
+    def __init__(self, keep: float) -> None:
+        if not 0.0 <= keep < 1.0:
+            raise ValueError(f"keep must be in [0, 1), got {keep}")
+        self.keep = keep
+        self._kept: dict[int, Any] = {}  # track id -> what is kept along it
+
+    def reset(self) -> None:
+        self._kept.clear()
+
+    def update(self, detections: list[Detection], alive: set[int] | None = None) -> list[Detection]:
+        """The detections with what their tracks kept applied; the tracks not in ``alive`` (the
+        tracker's live ids; None keeps all) are forgotten first."""
+        if alive is not None:
+            self._kept = {k: v for k, v in self._kept.items() if k in alive}
+        if self.keep == 0.0:
+            return detections
+        return [self._along(d) if d.track_id is not None and self._applies(d) else d for d in detections]
+
+    def _applies(self, d: Detection) -> bool:
+        return True
+
+    def _along(self, d: Detection) -> Detection:
+        """One tracked detection with its track's memory applied (and the memory updated)."""
+        raise NotImplementedError
+
+
+class IdentityAccumulator(_AlongTracks):
     """Identity accumulated along tracks: a track's class distribution is a running average.
 
     The detector's per-frame identity flickers between look-alikes (a housing read as its twin on
@@ -132,44 +162,31 @@ class IdentityAccumulator:
     """
 
     def __init__(self, names: dict[int, str], keep: float = 0.85) -> None:
-        if not 0.0 <= keep < 1.0:
-            raise ValueError(f"keep must be in [0, 1), got {keep}")
-        self.keep = keep
+        super().__init__(keep)  # track -> its running class distribution
         self._ids = {label: cid for cid, label in names.items()}
-        self._dist: dict[int, dict[str, float]] = {}
 
-    def reset(self) -> None:
-        self._dist.clear()
+    def _applies(self, d: Detection) -> bool:
+        return bool(d.class_probs)
 
-    def update(self, detections: list[Detection], alive: set[int] | None = None) -> list[Detection]:
-        if alive is not None:
-            self._dist = {k: v for k, v in self._dist.items() if k in alive}
-        if self.keep == 0.0:
-            return detections
-        out: list[Detection] = []
-        for d in detections:
-            if d.track_id is None or not d.class_probs:
-                out.append(d)
-                continue
-            prev = self._dist.get(d.track_id)
-            if prev is None:
-                cur = dict(d.class_probs)
-            else:
-                w = (1.0 - self.keep) * (0.5 + 0.5 * d.confidence)
-                labels = set(prev) | set(d.class_probs)
-                cur = {k: (1 - w) * prev.get(k, 0.0) + w * d.class_probs.get(k, 0.0) for k in labels}
-            self._dist[d.track_id] = cur
-            ranked = sorted(cur.items(), key=lambda kv: -kv[1])
-            label = ranked[0][0]
-            margin = ranked[0][1] - (ranked[1][1] if len(ranked) > 1 else 0.0)
-            update = {"class_probs": cur, "identity_margin": float(margin)}
-            if label in self._ids:
-                update |= {"label": label, "class_id": self._ids[label]}
-            out.append(d.model_copy(update=update))
-        return out
+    def _along(self, d: Detection) -> Detection:
+        prev = self._kept.get(d.track_id)
+        if prev is None:
+            cur = dict(d.class_probs)
+        else:
+            w = (1.0 - self.keep) * (0.5 + 0.5 * d.confidence)
+            labels = set(prev) | set(d.class_probs)
+            cur = {k: (1 - w) * prev.get(k, 0.0) + w * d.class_probs.get(k, 0.0) for k in labels}
+        self._kept[d.track_id] = cur
+        ranked = sorted(cur.items(), key=lambda kv: -kv[1])
+        label = ranked[0][0]
+        margin = ranked[0][1] - (ranked[1][1] if len(ranked) > 1 else 0.0)
+        update = {"class_probs": cur, "identity_margin": float(margin)}
+        if label in self._ids:
+            update |= {"label": label, "class_id": self._ids[label]}
+        return d.model_copy(update=update)
 
 
-class PresenceAccumulator:
+class PresenceAccumulator(_AlongTracks):
     """How surely a target is seen, kept along its track: ``c'_t = max(c_t, keep * c'_{t-1})``.
 
     The claims' targets (the housing the parts go into) stay where they are, but the detector's
@@ -181,27 +198,14 @@ class PresenceAccumulator:
     """
 
     def __init__(self, labels: set[str] | frozenset[str], keep: float = 0.0) -> None:
-        if not 0.0 <= keep < 1.0:
-            raise ValueError(f"keep must be in [0, 1), got {keep}")
-        self.keep = keep
+        super().__init__(keep)  # track -> (label, kept confidence)
         self.labels = frozenset(labels)
-        self._conf: dict[int, tuple[str, float]] = {}  # track -> (label, kept confidence)
 
-    def reset(self) -> None:
-        self._conf.clear()
+    def _applies(self, d: Detection) -> bool:
+        return d.label in self.labels
 
-    def update(self, detections: list[Detection], alive: set[int] | None = None) -> list[Detection]:
-        if alive is not None:
-            self._conf = {k: v for k, v in self._conf.items() if k in alive}
-        if self.keep == 0.0:
-            return detections
-        out: list[Detection] = []
-        for d in detections:
-            if d.track_id is None or d.label not in self.labels:
-                out.append(d)
-                continue
-            label, before = self._conf.get(d.track_id, (d.label, 0.0))
-            kept = max(d.confidence, self.keep * before if label == d.label else 0.0)
-            self._conf[d.track_id] = (d.label, kept)
-            out.append(d if kept <= d.confidence else d.model_copy(update={"confidence": kept}))
-        return out
+    def _along(self, d: Detection) -> Detection:
+        label, before = self._kept.get(d.track_id, (d.label, 0.0))
+        kept = max(d.confidence, self.keep * before if label == d.label else 0.0)
+        self._kept[d.track_id] = (d.label, kept)
+        return d if kept <= d.confidence else d.model_copy(update={"confidence": kept})

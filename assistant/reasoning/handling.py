@@ -148,8 +148,8 @@ class HeldParts:
             )
         )
         seen: dict[int, Detection] = {}
-        for d in evidence.detections:
-            if d.track_id is None or d.label not in self._family_of or d.confidence < cfg.min_confidence:
+        for d in sure:
+            if d.track_id is None:
                 continue
             if d.track_id not in seen or d.confidence > seen[d.track_id].confidence:
                 seen[d.track_id] = d
