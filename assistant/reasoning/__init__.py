@@ -15,6 +15,7 @@ from assistant.reasoning.config import (
 )
 from assistant.reasoning.engine import EngineSnapshot, FrameUpdate, ReasoningEngine, UnknownClaimError
 from assistant.reasoning.gate import CONTEXT_FEATURES, EXPERTS, ContextGate, GateRecord
+from assistant.reasoning.identification import HeldGuess, guess_held_part
 from assistant.reasoning.memory import (
     ClaimChange,
     ClaimRecord,
@@ -45,6 +46,7 @@ __all__ = [
     "FrameUpdate",
     "GateConfig",
     "GateRecord",
+    "HeldGuess",
     "IntentLike",
     "Memory",
     "Phraser",
@@ -70,6 +72,7 @@ __all__ = [
     "VerifierConfig",
     "decide_posterior",
     "expand_steps",
+    "guess_held_part",
     "missing_role_weight",
     "posterior",
     "prerequisite_claims",

@@ -20,12 +20,11 @@ from dataclasses import replace
 from typing import Any
 
 from assistant.reasoning.config import ResponderConfig
-from assistant.reasoning.handling import HeldPart
+from assistant.reasoning.identification import guess_held_part
 from assistant.reasoning.responses import IntentLike, Phraser, Response, ResponseKind, SessionView
 from assistant.reasoning.states import ClaimState, VerdictReason
 from assistant.reasoning.wording import Wording
 from kb import TaskKB
-from protocols import Detection
 
 __all__ = ["IntentLike", "Phraser", "Responder", "Response", "ResponseKind", "SessionView"]
 
@@ -191,48 +190,29 @@ class Responder:
         return self._finish(Response(text, "warning", None, (claim,), claim=claim), view)
 
     # -- intent handlers ---------------------------------------------------------------------------
-    def _held_detection(self, view: SessionView) -> tuple[Detection | HeldPart | None, bool]:
-        """The part the operator most likely holds, and whether only its step says so: the latest one
-        lifted out of view a moment ago whose step is not complete (``view.held``, ``handling.py``:
-        a hand hides most of what it grips); else a part of the step at hand seen a moment ago and
-        not since (``view.out_of_sight``: the lift went unseen, and the part the step needs is the
-        one the operator picks up); else a loose part (its step not complete) in view, the most
-        confident."""
-
-        def loose(label: str) -> int:
-            steps = [s.id for s in self.kb.steps if label in s.parts]
-            return 0 if steps and all(view.memory.step_complete(s) for s in steps) else 1
-
-        in_hand = next((h for h in view.held if loose(h.label)), None)
-        if in_hand is not None:
-            return in_hand, False
-        current = view.current_step()
-        if current is not None:
-            needed = self.kb.step(current).parts
-            gone = next((h for h in view.out_of_sight if h.label in needed), None)
-            if gone is not None:
-                return gone, True
-        if view.evidence is None:
-            return None, False
-        known = {p.id for p in self.kb.parts}
-        dets = [d for d in view.evidence.detections if d.label in known]
-        if not dets:
-            return None, False
-        return max(dets, key=lambda d: (loose(d.label), d.confidence)), False
-
     def _identify(self, view: SessionView, intent_name: str) -> tuple[str | None, Response | None, bool]:
-        """Part id of the held part (and whether it is only inferred from the step at hand: out of
-        sight, no lift seen), or a hedged answer when identity is not clear enough."""
+        """Part id of the held part (``identification.py``; and whether it is only inferred from the
+        step at hand: out of sight, no lift seen), or a hedged answer when identity is not clear
+        enough or only a look-alike of the step's part is in view."""
         w, cfg = self.words, self.config
-        det, unseen = self._held_detection(view)
-        if det is None:
+        guess = guess_held_part(self.kb, view)
+        if guess is None:
             return None, self.clarify(
                 "I can't see a part clearly. Hold it up in front of the camera.", (), intent_name
             ), False  # fmt: skip
+        det = guess.part
+        twins = tuple(self.kb.part(det.label).confusable_with)
+        look = w.identity_cue()
+        if guess.lookalike_in_view:
+            options = (*twins, det.label)
+            names = " or the ".join(w.part_name(p) for p in options)
+            text = f"I see the {w.part_name(det.label)}, not the part in your hand: is it the {names}? I can't tell yet."
+            if look:
+                text += f" Show me {look}."
+            return None, self.clarify(text, options, intent_name), False
         confident = det.confidence >= cfg.identity_confidence and det.identity_margin >= cfg.identity_margin
         if confident:
-            return det.label, None, unseen
-        twins = tuple(self.kb.part(det.label).confusable_with)
+            return det.label, None, guess.inferred
         options = (det.label, *twins)
         names = " or the ".join(w.part_name(p) for p in options)
         text = (
@@ -240,10 +220,9 @@ class Responder:
             if twins
             else f"It may be the {names}; I can't see it clearly yet."
         )
-        look = w.identity_cue()
         if look:
             text += f" Show me {look}."
-        return None, self.clarify(text, options, intent_name), unseen
+        return None, self.clarify(text, options, intent_name), guess.inferred
 
     def _part_query(self, intent: IntentLike, view: SessionView) -> Response:
         w = self.words

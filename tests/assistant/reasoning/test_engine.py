@@ -704,14 +704,14 @@ def test_a_part_of_another_step_out_of_sight_is_not_taken_for_the_one_in_hand() 
     from protocols import Evidence
 
     _, engine, cover, gear = _housing_placed_cover_and_gear()
-    twin = gear.model_copy(update={"label": "small_gear_t8", "confidence": 0.9})  # the look-alike
+    other = gear.model_copy(update={"label": "large_gear_t3", "confidence": 0.9})  # step 3's part
     t = 0.0
-    for dets in [[twin, cover]] * 2 + [[twin]] * 2:
+    for dets in [[other, cover]] * 2 + [[other]] * 2:
         t += 0.1
         engine.on_evidence(Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=dets))
     assert [h.label for h in engine.view().out_of_sight] == ["cover_t5"]
     _, r = say(engine, "which part am I holding?", t + 0.05)
-    assert r.text.startswith("It looks like the"), r.text
+    assert r.text.startswith("It looks like the large gear"), r.text
     assert "most likely holding" not in r.text
 
 
