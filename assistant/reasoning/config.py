@@ -73,16 +73,25 @@ class VerifierConfig(_Config):
     @classmethod
     def live(cls, **overrides: float | bool) -> Self:
         """Live assistant operating point, tuned on simulated sessions (seeds 100-104, ``evaluate
-        live``): tau+ 0.35, tau- 0.45, tau_m 0.05. Against the reference live point it removed
-        every false support on the tuning seeds and cut proposal changes, at equal observable
-        agreement (figures in the evaluation report). EMA 0.5 (it was 0.8, which hid flicker that
+        live``): tau+ 0.30, tau- 0.45, tau_m 0.05. Against the reference live point tau- 0.45 and the
+        margin removed every false support on the tuning seeds and cut proposal changes, at equal
+        observable agreement (figures in the evaluation report). tau+ was 0.35 until the crops'
+        state belief capped relation support (``roles.py``) and support was shown only after 6
+        frames (``ReasoningConfig.live_with_slot_identity``); with those, 0.35 left gears boxed on
+        their shafts at detector confidence 0.4-0.6 "can't tell" for whole sessions. Replayed on the
+        recorded evidence of seeds 1000-1009 / 2000-2009 (tuning): agreement 0.842 / 0.742 at 0.35,
+        0.844 / 0.753 at 0.30, 0.846 / 0.769 at 0.28, 0.846 / 0.774 at 0.25 - where a gear sitting
+        high on its shaft was shown inserted (false support 0.020 in random_1002) and a false
+        assertion followed; 0.30 keeps that margin (on 1800-1809 / 1900-1909, not tuned on: 0.807 /
+        0.813 -> 0.836 / 0.838, no false support). With it tau- 0.35 made a false assertion on
+        1800-1809 and 0.30 three on the tuning seeds, so tau- stays. EMA 0.5 (it was 0.8, which hid flicker that
         came from perception: a cover beside the housing read as seated, a look-alike on the table
         standing for the slot, a twin the detector cannot tell apart read as the right part; with
         those fixed where they arise, seeds 110-119 / 400-409: observable agreement 0.660 -> 0.685 /
         0.664 -> 0.678, latency p50 on 400-409 3.4 -> 2.5 s, no false support). A look-alike read in the claim's slot withholds
         support through the margin but does not contradict (``counterfactual_clauses_refute=False``):
         the detector's twin identity is too unreliable to send the operator back a step on it."""
-        base = {"tau_support": 0.35, "tau_contradiction": 0.45, "tau_margin": 0.05, "score_ema": 0.5,
+        base = {"tau_support": 0.30, "tau_contradiction": 0.45, "tau_margin": 0.05, "score_ema": 0.5,
                 "counterfactual_clauses_refute": False}  # fmt: skip
         return cls(**base | overrides)
 

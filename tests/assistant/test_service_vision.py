@@ -70,21 +70,25 @@ def test_frames_give_step_proposal_and_claim_states(service: RunningService, fra
             return events
 
     events = run(scenario())
+    # the rendered housing is placed and verified from this view (live tau+ 0.30): the step shown
+    # once the dwell has passed is the next one, the small gear's
     proposal = next(e for e in events if e.type == "step.proposal")
-    assert proposal.step == "S1" and "housing_placed" in proposal.active_claims
+    assert proposal.step == "S2" and "small_gear_inserted" in proposal.active_claims
     probs = [p.p for p in proposal.top_k]
-    assert probs and probs == sorted(probs, reverse=True) and proposal.top_k[0].step == "S1"
-    state = next(e for e in events if e.type == "claim.state")
+    assert probs and probs == sorted(probs, reverse=True) and proposal.top_k[0].step == "S2"
+    states = [e for e in events if e.type == "claim.state"]
+    housing = [e for e in states if e.claim == "housing_placed"]
+    assert housing and housing[-1].state == "supported"
     sent = {10**9 + int(i * 1e9 / 10.0) for i in range(25)}
     assert proposal.t_ns - min(sent) >= 1.5e9  # not before the dwell
-    assert state.claim in proposal.active_claims and state.t_ns in sent  # on the frame's capture clock
-    assert state.g_plus is not None and 0.0 <= state.g_plus <= 1.0
+    assert all(e.t_ns in sent for e in states)  # on the frames' capture clock
+    assert all(e.g_plus is not None and 0.0 <= e.g_plus <= 1.0 for e in states)
     assert {e.session for e in events} == {events[0].session}
     seqs = [e.seq for e in events]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
     answer = events[-1]
     assert answer.type == "response" and answer.kind in ("answer", "guidance")
-    assert answer.grounded_on.step == "S1" and "step 1" in answer.text.lower()
+    assert answer.grounded_on.step == "S2" and "step 2" in answer.text.lower()
 
 
 def test_undecodable_jpeg_is_an_error_not_a_crash(service: RunningService, frames) -> None:

@@ -60,8 +60,11 @@ def test_every_frame_gets_a_verdict_record_per_verified_claim(tmp_path: Path, an
     ]
     shown = [(e.claim, e.state) for e in h.events("claim.state")]
     assert shown == changes
+    # the housing is placed in the render: verified from this view (live tau+ 0.30), so the step
+    # shown once the proposal has settled is the next one
+    assert [e.state for e in h.events("claim.state") if e.claim == "housing_placed"][-1] == "supported"
     proposals = h.events("step.proposal")
-    assert proposals and proposals[0].step == "S1" and "housing_placed" in proposals[0].active_claims
+    assert proposals and proposals[0].step == "S2" and "small_gear_inserted" in proposals[0].active_claims
     assert len(h.records(Topic.REASONING_PROPOSAL)) == len(proposals)
 
 
@@ -122,7 +125,8 @@ def test_no_deficit_for_a_claim_whose_prerequisites_are_unverified(
 ) -> None:
     """On the rendered housing alone the small gear's empty slot is seen: its claim is contradicted,
     no deficit either. With the slot hidden (its roles unobserved) the claim stays insufficient while
-    its prerequisite (the housing, not yet verified on 4 frames) is unverified: still no deficit."""
+    its prerequisite (the housing, not yet verified on 2 frames: support is shown after 3) is
+    unverified: still no deficit."""
     from protocols import ClaimEvidence, RoleEvidence
 
     seen = _evidence(analyzer, rendered, "housing", 4, "verif-e")
@@ -133,7 +137,7 @@ def test_no_deficit_for_a_claim_whose_prerequisites_are_unverified(
         z.model_copy(
             update={"claims": {**z.claims, "small_gear_inserted": ClaimEvidence(roles=hidden_roles)}}
         )
-        for z in seen
+        for z in seen[:2]
     ]
 
     async def scenario(frames, folder: Path):

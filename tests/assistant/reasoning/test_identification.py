@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from assistant.reasoning import ClaimState, ReasoningEngine, Responder
-from assistant.reasoning import guess_held_part
+from assistant.reasoning import ClaimState, ReasoningEngine, Responder, guess_held_part
 from assistant.speech.intents import IntentParser
 from protocols import Detection, Evidence
 from tests.assistant.reasoning.helpers import gearbox

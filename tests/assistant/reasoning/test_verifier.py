@@ -47,16 +47,20 @@ def test_presets_hold_the_reference_operating_points() -> None:
     assert VerifierConfig() == robot
 
 
-def test_tuned_live_point_is_stricter_than_the_reference_live_point() -> None:
+def test_tuned_live_point_asks_more_to_contradict_and_a_margin_to_support() -> None:
+    """The live point contradicts later than the reference live point and needs a margin over g-
+    to support; its support threshold is lower (0.30: the crops' state cap and the 6-frame support
+    hysteresis hold support back already, ``VerifierConfig.live``)."""
     tuned, reference = VerifierConfig.live(), VerifierConfig.reference_live()
     assert (tuned.tau_support, tuned.tau_contradiction, tuned.tau_margin, tuned.score_ema) == (
-        0.35,
+        0.30,
         0.45,
         0.05,
         0.5,
     )
     assert tuned.tau_contradiction > reference.tau_contradiction
     assert tuned.tau_margin > reference.tau_margin
+    assert tuned.tau_support < VerifierConfig.robot_evaluation().tau_support  # the robot stays at 0.35
 
 
 def test_prerequisites_are_transitive() -> None:
