@@ -244,6 +244,8 @@ class Responder:
         step = w.step_using(part)
         if step is not None:
             text += f" It is used in step {w.step_number(step)}, {self.kb.step(step).name.lower()}."
+        else:
+            text += " It is not used in this build."
         return Response(text, "answer")
 
     def _where_part(self, intent: IntentLike, view: SessionView) -> Response:

@@ -86,3 +86,34 @@ def test_nothing_in_view_and_nothing_remembered_gives_no_guess() -> None:
     engine = _engine_at_small_gear_step([[]] * 3)
     assert guess_held_part(gearbox(), engine.view()) is None
     assert _ask(engine).startswith("I can't see a part clearly")
+
+
+def test_a_lookalike_that_leaves_the_view_while_the_steps_part_stays_was_taken_instead() -> None:
+    """The look-alike (type 8) seen for two frames beside the small gear, the step's part (too
+    briefly to be read as lifted), then gone while the small gear still lies there: the one that
+    left is the one picked up - the wrong part, and the answer says so as an inference and that it
+    is not used in this build."""
+    gear = [_det("small_gear_t2", 0.85)]
+    engine = _engine_at_small_gear_step([gear] * 4 + [[*gear, _det("small_gear_t8", 0.9)]] * 2 + [gear] * 3)
+    assert engine.view().held == ()
+    guess = guess_held_part(gearbox(), engine.view())
+    assert guess is not None and guess.label == "small_gear_t8" and guess.inferred
+    text = _ask(engine)
+    assert text.startswith("You are most likely holding the type eight gear"), text
+    assert "not used in this build" in text
+
+
+def test_a_lookalike_gone_while_the_steps_part_is_gone_too_is_not_taken_for_the_one_in_hand() -> None:
+    """Both gears leave the view (the camera turned away, or both were moved): the step's part
+    out of sight comes first, as before - the look-alike is taken only while the step's part stays."""
+    cover = [_det("cover_t5")]
+    both = [*cover, _det("small_gear_t8", 0.9), _det("small_gear_t2", 0.85)]
+    engine = _engine_at_small_gear_step([cover] * 4 + [both] * 2 + [cover] * 3)
+    assert engine.view().held == ()
+    guess = guess_held_part(gearbox(), engine.view())
+    assert guess is not None and guess.label == "small_gear_t2" and guess.inferred
+
+
+def test_a_part_of_no_step_named_in_view_is_said_to_be_unused() -> None:
+    engine = _engine_at_small_gear_step([[_det("cover_t6")]] * 10)
+    assert _ask(engine).endswith("It is not used in this build."), _ask(engine)
