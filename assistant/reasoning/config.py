@@ -157,6 +157,10 @@ class HysteresisConfig(_Config):
     insufficient_frames: int = Field(default=1, ge=1)
     step_frames: int = Field(default=1, ge=1)
     step_dwell_s: float = Field(default=0.0, ge=0.0, le=30.0)
+    # ``memory_in_view``: frames every cue must read hidden before verified work is shown
+    # insufficient, and read in view before it is shown supported again (``temporal.SwitchHysteresis``)
+    hidden_frames: int = Field(default=1, ge=1)
+    visible_frames: int = Field(default=1, ge=1)
 
 
 class ReasoningConfig(_Config):
@@ -225,7 +229,13 @@ class ReasoningConfig(_Config):
         falling back to insufficient, 3 frames on support (8 until the perception fixes above), and a proposed step shown only after it
         led for 3 frames and 1.5 s; every step claim verified on every frame, so work that is visible
         settles whatever step is proposed, and the memory state shown except verified work whose
-        every cue is hidden (shown insufficient, still done in memory); a frame that observes none
+        every cue is hidden (shown insufficient, still done in memory) for 3 frames in a row, shown
+        supported again on the first frame a cue is in view (per frame, a housing read near
+        ``hidden_role_score`` switched several times a second: claim.state events a minute on the
+        replays of 1000-1009 / 2000-2009 / 2100-2109 71 / 66 / 70 -> 48 / 49 / 48, 1800-1809 /
+        1900-1909 60 / 63 -> 43 / 50; agreement +0.002 / +0.002 / +0.003 / -0.004 / -0.002; 3 frames
+        both ways: 45 a minute, agreement -0.002 to -0.004; 5 frames to hide: 43, agreement -0.002 to
+        0.000 on the first three); a frame that observes none
         of a claim's roles leaves it insufficient whatever the smoothed scores carry; an empty slot
         does not contradict a claim while its part is in hand. Tuned on seeds 100-104 with
         ``evaluate live --rescore`` (figures in the evaluation report)."""
@@ -244,6 +254,8 @@ class ReasoningConfig(_Config):
                 insufficient_frames=3,
                 step_frames=3,
                 step_dwell_s=1.5,
+                hidden_frames=3,
+                visible_frames=1,
             ),
         )
 

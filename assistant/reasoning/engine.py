@@ -37,7 +37,7 @@ from assistant.reasoning.memory import ClaimChange, Memory
 from assistant.reasoning.proposal import Proposal, StepProposer, expand_steps
 from assistant.reasoning.responder import IntentLike, Phraser, Responder, Response, SessionView
 from assistant.reasoning.states import ClaimScores, ClaimState, EvidenceSnapshot, Verdict, VerdictReason
-from assistant.reasoning.temporal import ScoreSmoother, StateDebouncer, StepHysteresis
+from assistant.reasoning.temporal import ScoreSmoother, StateDebouncer, StepHysteresis, SwitchHysteresis
 from assistant.reasoning.verifier import Verifier
 from kb import TaskKB
 from protocols import Evidence
@@ -104,6 +104,7 @@ class ReasoningEngine:
             hyst.support_frames, hyst.contradiction_frames, hyst.insufficient_frames
         )
         self.step_hysteresis = StepHysteresis(hyst.step_frames, hyst.step_dwell_s)
+        self.hidden = SwitchHysteresis(hyst.hidden_frames, hyst.visible_frames)  # memory_in_view
         self._step_claims: tuple[str, ...] = tuple(c for sid in kb.step_order() for c in kb.step(sid).claims)
         self.verdicts: dict[str, Verdict] = {}
         self.scores: dict[str, ClaimScores] = {}
@@ -227,6 +228,10 @@ class ReasoningEngine:
                 changed.append(change)
         self.scores.update(scores)
         self.verdicts.update(verdicts)
+        if self.config.shown == "memory_in_view":
+            floor = self.config.hidden_role_score
+            for cid, sc in scores.items():
+                self.hidden.update(cid, all(e < floor for e in sc.role_scores.values()))
         if proposal is None:  # proposed after verification, on the memory this frame produced
             proposal = self._steady(self.proposer.propose(evidence, self.memory, t), t)
         self.proposal = proposal
@@ -342,7 +347,7 @@ class ReasoningEngine:
         if cfg.shown == "memory_in_view":
             scores = self.scores.get(claim_id)
             state = self.memory.state(claim_id)
-            hidden = scores is None or all(e < cfg.hidden_role_score for e in scores.role_scores.values())
+            hidden = scores is None or self.hidden.value(claim_id)  # every cue hidden, held (hysteresis)
             return ClaimState.INSUFFICIENT if hidden and state == ClaimState.SUPPORTED else state
         return self.debouncer.shown(claim_id)
 

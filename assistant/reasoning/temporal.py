@@ -32,6 +32,7 @@ __all__ = [
     "ScoreSmoother",
     "StateDebouncer",
     "StepHysteresis",
+    "SwitchHysteresis",
     "decide_posterior",
     "decide_posteriors",
     "filter_posteriors",
@@ -218,6 +219,48 @@ class StateDebouncer:
         else:
             self._shown.pop(claim, None)
             self._candidate.pop(claim, None)
+
+
+class SwitchHysteresis:
+    """Hysteresis on a per-claim yes/no reading: it turns on after ``on_frames`` consecutive frames
+    read yes and off after ``off_frames`` read no; 1 and 1 follow the reading frame by frame.
+
+    Why: the ``memory_in_view`` rule (``ReasoningEngine.shown_state``) shows verified work
+    insufficient while every cue of its claim is hidden, read per frame from the role scores; a
+    housing read at detector confidence near ``hidden_role_score`` switched between supported and
+    insufficient several times a second (``ReasoningConfig.live``).
+    """
+
+    def __init__(self, on_frames: int, off_frames: int) -> None:
+        if min(on_frames, off_frames) < 1:
+            raise ValueError(f"frame counts must be >= 1, got {(on_frames, off_frames)}")
+        self.frames = {True: on_frames, False: off_frames}
+        self._value: dict[str, bool] = {}
+        self._run: dict[str, int] = {}
+
+    def value(self, key: str) -> bool:
+        return self._value.get(key, False)
+
+    def update(self, key: str, reading: bool) -> bool:
+        """The switch after one frame that read ``reading``."""
+        if reading == self.value(key):
+            self._run.pop(key, None)
+            return reading
+        n = self._run.get(key, 0) + 1
+        if n >= self.frames[reading]:
+            self._value[key] = reading
+            self._run.pop(key, None)
+            return reading
+        self._run[key] = n
+        return not reading
+
+    def reset(self, key: str | None = None) -> None:
+        if key is None:
+            self._value.clear()
+            self._run.clear()
+        else:
+            self._value.pop(key, None)
+            self._run.pop(key, None)
 
 
 class StepHysteresis:

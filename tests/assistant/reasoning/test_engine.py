@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from assistant.reasoning import (
@@ -747,3 +749,40 @@ def test_an_empty_slot_does_not_contradict_a_claim_while_its_part_is_in_hand(hol
         assert C not in states and not any("does not look like" in s for s in said)
     else:
         assert states[-1] == C
+
+
+@pytest.mark.parametrize(("hidden_frames", "switches"), [(1, 11), (3, 0)])
+def test_verified_work_read_near_the_hidden_floor_does_not_flicker(hidden_frames: int, switches: int) -> None:
+    """memory_in_view shows verified work insufficient while every cue is hidden. A housing read
+    just above and below ``hidden_role_score`` on alternate frames switched the shown state every
+    frame; with the live 3 hidden frames it stays supported, and it is shown insufficient once
+    hidden for 3 frames in a row, supported again on the first frame a cue is back."""
+    kb = gearbox()
+    live = ReasoningConfig.live()
+    config = live.model_copy(
+        update={"hysteresis": live.hysteresis.model_copy(update={"hidden_frames": hidden_frames})}
+    )
+    engine = ReasoningEngine(kb, config)
+    t = 0.0
+    for _ in range(10):
+        t += 0.1
+        engine.on_evidence(evidence(t, holding(kb, "housing_placed")))
+    assert engine.shown_state("housing_placed") == S
+    floor = config.hidden_role_score
+    faint = {"housing_placed": all_roles(kb, "housing_placed", floor + 0.05, 0.9)}
+    hidden = {"housing_placed": all_roles(kb, "housing_placed", floor - 0.05, 0.5)}
+    shown = []
+    for claims in [faint, hidden] * 6:
+        t += 0.1
+        engine.on_evidence(evidence(t, claims))
+        shown.append(engine.shown_state("housing_placed"))
+    assert sum(a != b for a, b in itertools.pairwise(shown)) == switches
+    assert shown[0] == S
+    for _ in range(hidden_frames):
+        t += 0.1
+        engine.on_evidence(evidence(t, hidden))
+    assert engine.shown_state("housing_placed") == ClaimState.INSUFFICIENT
+    assert engine.memory.state("housing_placed") == S  # still done in memory
+    t += 0.1
+    engine.on_evidence(evidence(t, faint))
+    assert engine.shown_state("housing_placed") == S

@@ -118,6 +118,22 @@ def test_debouncer_without_hysteresis_passes_every_decision() -> None:
         StateDebouncer(0, 1, 1)
 
 
+def test_switch_hysteresis_turns_on_and_off_after_its_frame_counts() -> None:
+    from assistant.reasoning.temporal import SwitchHysteresis
+
+    h = SwitchHysteresis(on_frames=3, off_frames=1)
+    assert h.value("a") is False
+    assert [h.update("a", x) for x in (True, True, False, True, True, True)] == [
+        False, False, False, False, False, True,
+    ]  # fmt: skip  # a break restarts the count; on after 3 in a row
+    assert h.update("a", False) is False  # off at once
+    assert h.value("b") is False  # keys are independent
+    h.reset()
+    assert [SwitchHysteresis(1, 1).update("a", x) for x in (True, False)] == [True, False]
+    with pytest.raises(ValueError):
+        SwitchHysteresis(0, 1)
+
+
 def test_step_hysteresis_ignores_a_flicker_and_follows_a_lasting_change() -> None:
     from assistant.reasoning.temporal import StepHysteresis
 
