@@ -204,6 +204,10 @@ class ReasoningConfig(_Config):
     # agreement 0.793 / 0.804 / 0.783 -> 0.795 / 0.808 / 0.785, false contradiction 0.0054 -> 0.0049
     # on 1100-1109, nothing else changed).
     hold_while_in_hand: bool = False
+    # A visual contradiction of verified work (memory supported) whose slot reads empty is held back
+    # (insufficient) while a box of its part, however faint, still sits on the target
+    # (``handling.HeldParts.faint_on_target``): the slot's fill threshold leaves such a box out.
+    hold_verified_in_slot: bool = False
     # Show a claim blocked by a contradicted prerequisite as contradicted (True) or insufficient.
     show_blocked_as_contradicted: bool = True
     # A live claim must stay insufficient this long before the operator is asked to confirm it.
@@ -237,7 +241,11 @@ class ReasoningConfig(_Config):
         both ways: 45 a minute, agreement -0.002 to -0.004; 5 frames to hide: 43, agreement -0.002 to
         0.000 on the first three); a frame that observes none
         of a claim's roles leaves it insufficient whatever the smoothed scores carry; an empty slot
-        does not contradict a claim while its part is in hand. Tuned on seeds 100-104 with
+        does not contradict a claim while its part is in hand, nor verified work while a faint box
+        of its part still sits on the target (random_2300 of the simulated cell: the inserted large
+        gear read at 0.18, its look-alike on the table at 0.89, and the operator heard "it does not
+        look like the large gear is fully inserted"; replayed, that false assertion goes and
+        nothing changes on 1000-1009, 1800-1809, 1900-1909, 2000-2009, 2100-2109 or 2200-2209). Tuned on seeds 100-104 with
         ``evaluate live --rescore`` (figures in the evaluation report)."""
         return cls(
             verifier=VerifierConfig.live(),
@@ -248,6 +256,7 @@ class ReasoningConfig(_Config):
             decide_unobserved=False,
             shown="memory_in_view",
             hold_while_in_hand=True,
+            hold_verified_in_slot=True,
             hysteresis=HysteresisConfig(
                 support_frames=3,
                 contradiction_frames=3,

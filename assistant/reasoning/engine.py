@@ -213,6 +213,18 @@ class ReasoningEngine:
                 # claim: it cannot settle it (a part carried past its slot and out of view)
                 decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
             if (
+                self.config.hold_verified_in_slot
+                and decided.state == ClaimState.CONTRADICTED
+                and decided.reason == VerdictReason.CONTRADICTED
+                and (seen := evidence.claims.get(cid)) is not None
+                and seen.slot_occupied is False
+                and self.memory.state(cid) == ClaimState.SUPPORTED
+                and cid in self.handling.faint_on_target()
+            ):
+                # verified work whose slot reads empty while a faint box of its part still sits on
+                # the target: the part was not seen leaving, so the slot is not known to be empty
+                decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
+            if (
                 self.config.hold_while_in_hand
                 and decided.state == ClaimState.CONTRADICTED
                 and decided.reason == VerdictReason.CONTRADICTED

@@ -121,6 +121,7 @@ class HeldParts:
         self._last_seen: dict[str, tuple[float, Detection]] = {}  # label -> its latest sighting
         self._latest = float("-inf")  # the latest frame's time
         self._on_target: frozenset[str] = frozenset()  # claims whose part family lies on the target
+        self._faint_on_target: frozenset[str] = frozenset()  # the same at any part confidence
 
     def update(self, evidence: Evidence, t: float) -> None:
         cfg = self.config
@@ -134,19 +135,9 @@ class HeldParts:
             last = self._last_seen.get(d.label)
             if last is None or last[0] < t or d.confidence > last[1].confidence:
                 self._last_seen[d.label] = (t, d)
-        self._on_target = frozenset(
-            cid
-            for cid, (part, target) in self._slot_of_claim.items()
-            if any(
-                self._family_of[p.label] == part
-                and any(
-                    self._family_of[g.label] == target and _inside(_centre(p.box), g.box)
-                    for g in sure
-                    if g is not p
-                )
-                for p in sure
-            )
-        )
+        known = [d for d in evidence.detections if d.label in self._family_of]
+        self._on_target = self._boxed_on_target(sure, sure)
+        self._faint_on_target = self._boxed_on_target(known, sure)
         seen: dict[int, Detection] = {}
         for d in sure:
             if d.track_id is None:
@@ -197,6 +188,23 @@ class HeldParts:
             if t - tr.gone_at > cfg.hold_s:
                 del self._tracks[tid]
 
+    def _boxed_on_target(self, parts: list[Detection], targets: list[Detection]) -> frozenset[str]:
+        """Claims whose part family has a box in ``parts`` centred inside a box of its target's
+        family in ``targets``."""
+        return frozenset(
+            cid
+            for cid, (part, target) in self._slot_of_claim.items()
+            if any(
+                self._family_of[p.label] == part
+                and any(
+                    self._family_of[g.label] == target and _inside(_centre(p.box), g.box)
+                    for g in targets
+                    if g is not p
+                )
+                for p in parts
+            )
+        )
+
     def _back(self, tr: _Track, seen: dict[int, Detection], now: dict[int, _Point]) -> bool:
         """Where the lifted track lay (its last centre, the scene's shift since applied), a detection
         of its family is seen again, or a larger part of another family now lies over it (a cover
@@ -242,6 +250,11 @@ class HeldParts:
         latest frame, the box's centre inside a box of the target's family: the part is on the
         workpiece, maybe in another slot or a look-alike - work done, if perhaps done wrong."""
         return self._on_target
+
+    def faint_on_target(self) -> frozenset[str]:
+        """As :meth:`on_target`, with the part's box read at any confidence (the target's from
+        ``min_confidence``): a part in its slot read too faintly to fill it may still be there."""
+        return self._faint_on_target
 
     def out_of_sight(self, t: float) -> tuple[HeldPart, ...]:
         """Parts seen within ``out_of_sight_s`` but not on the latest frame, the latest seen first

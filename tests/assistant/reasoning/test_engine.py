@@ -786,3 +786,56 @@ def test_verified_work_read_near_the_hidden_floor_does_not_flicker(hidden_frames
     t += 0.1
     engine.on_evidence(evidence(t, faint))
     assert engine.shown_state("housing_placed") == S
+
+
+@pytest.mark.parametrize("hold", [True, False])
+def test_verified_work_is_not_contradicted_while_a_faint_box_of_its_part_sits_on_the_target(
+    hold: bool,
+) -> None:
+    """The small gear verified in its slot, then read at 0.15 there (too faint to fill the slot)
+    while its look-alike lies on the table: the slot reads empty, but the part was not seen leaving,
+    so with ``hold_verified_in_slot`` (the live point) the claim is not shown contradicted and no
+    "it does not look like" is said; with the gear gone from the target it is."""
+    from protocols import ClaimEvidence, Detection, Evidence, RoleEvidence
+
+    kb = gearbox()
+    config = ReasoningConfig.live().model_copy(update={"hold_verified_in_slot": hold})
+    engine = ReasoningEngine(kb, config)
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    housing = Detection(label="housing_t5", class_id=0, box=(150, 130, 330, 250), confidence=0.7, track_id=0)
+    faint = Detection(
+        label="small_gear_t2", class_id=1, box=(220, 170, 280, 210), confidence=0.15, track_id=1
+    )
+    twin = Detection(label="small_gear_t8", class_id=2, box=(30, 150, 90, 190), confidence=0.9, track_id=2)
+    roles = kb.claim("small_gear_inserted").roles()
+    inserted = {
+        "small_gear_inserted": ClaimEvidence(
+            roles={r: RoleEvidence(score=0.9, support=0.95) for r in roles}, slot_occupied=True
+        )
+    }
+    empty = {
+        "small_gear_inserted": ClaimEvidence(
+            roles={r: RoleEvidence(score=0.7, support=0.0) for r in roles}, slot_occupied=False
+        )
+    }
+    t, said = 0.0, []
+    frames = [([housing, faint.model_copy(update={"confidence": 0.8}), twin], inserted)] * 10
+    frames += [([housing, faint, twin], empty)] * 10
+    for dets, claims in frames:
+        t += 0.1
+        update = engine.on_evidence(
+            Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=dets, claims=claims)
+        )
+        said += [r.text for r in update.responses]
+    assert engine.memory.was_supported("small_gear_inserted")
+    if hold:
+        assert engine.shown_state("small_gear_inserted") != C
+        assert not any("does not look like the small gear" in s for s in said)
+    else:
+        assert engine.shown_state("small_gear_inserted") == C
+    for _ in range(10):  # the gear gone from the target: the empty slot contradicts it either way
+        t += 0.1
+        engine.on_evidence(
+            Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=[housing, twin], claims=empty)
+        )
+    assert engine.shown_state("small_gear_inserted") == C
