@@ -33,12 +33,14 @@ from assistant.reasoning.config import ReasoningConfig
 from assistant.reasoning.dialogue import DialogueMemory
 from assistant.reasoning.gate import ContextGate
 from assistant.reasoning.handling import HeldParts
+from assistant.reasoning.holdback import VerdictHoldBack
 from assistant.reasoning.memory import ClaimChange, Memory
 from assistant.reasoning.proposal import Proposal, StepProposer, expand_steps
 from assistant.reasoning.responder import IntentLike, Phraser, Responder, Response, SessionView
 from assistant.reasoning.states import ClaimScores, ClaimState, EvidenceSnapshot, Verdict, VerdictReason
 from assistant.reasoning.temporal import ScoreSmoother, StateDebouncer, StepHysteresis, SwitchHysteresis
 from assistant.reasoning.verifier import Verifier
+from assistant.reasoning.warning_log import WarningLog
 from kb import TaskKB
 from protocols import Evidence
 
@@ -114,11 +116,14 @@ class ReasoningEngine:
         self._pending_since: dict[str, float] = {}
         self._asked: set[str] = set()
         self._smoothed: set[str] = set()
-        self._warned: dict[str, float] = {}  # claim -> when it was warned about (not supported since)
         self.arrivals = SlotArrivals(
             slots=_slots(kb)
         )  # which claim's part the operator has just put in place
         self.handling = HeldParts(kb, self.config.handling)  # which part is in the operator's hand
+        self.holdback = VerdictHoldBack(self.config, self.memory, self.handling)  # what a frame cannot settle
+        self.warnings = WarningLog(
+            self.config, self.arrivals, self.verdicts
+        )  # what the operator was warned about
         self.dialogue = DialogueMemory(kb, self.config, self.memory, self.arrivals)  # what was heard
         self.t0: float | None = t0  # session start; None = the first event's time
         self.t = t0 or 0.0
@@ -207,32 +212,7 @@ class ReasoningEngine:
         changed: list[ClaimChange] = []
         for cid in checked:  # KB order: a prerequisite settled on this frame counts for the next claim
             decided = verifier.decide(scores[cid], support, self.memory.states)
-            unobserved = not any(e > 0.0 for e in scores[cid].role_scores.values())  # this frame's e_tq
-            if unobserved and not self.config.decide_unobserved and decided.admissible:
-                # the smoothed scores still carry earlier frames, but this frame shows nothing of the
-                # claim: it cannot settle it (a part carried past its slot and out of view)
-                decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
-            if (
-                self.config.hold_verified_in_slot
-                and decided.state == ClaimState.CONTRADICTED
-                and decided.reason == VerdictReason.CONTRADICTED
-                and (seen := evidence.claims.get(cid)) is not None
-                and seen.slot_occupied is False
-                and self.memory.state(cid) == ClaimState.SUPPORTED
-                and cid in self.handling.faint_on_target()
-            ):
-                # verified work whose slot reads empty while a faint box of its part still sits on
-                # the target: the part was not seen leaving, so the slot is not known to be empty
-                decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
-            if (
-                self.config.hold_while_in_hand
-                and decided.state == ClaimState.CONTRADICTED
-                and decided.reason == VerdictReason.CONTRADICTED
-                and (seen := evidence.claims.get(cid)) is not None
-                and not seen.slot_occupied
-                and self.handling.holds_part_of(cid, t)
-            ):
-                decided = replace(decided, state=ClaimState.INSUFFICIENT, reason=VerdictReason.WEAK)
+            decided = self.holdback.apply(decided, scores[cid], evidence, t)
             verdict = self._debounced(decided)
             verdicts[cid] = verdict
             change = self.memory.apply_verdict(verdict, t, EvidenceSnapshot.of(t, scores[cid], evidence))
@@ -258,16 +238,16 @@ class ReasoningEngine:
             if change.claim not in active and change.before != ClaimState.SUPPORTED:
                 continue
             if change.after == ClaimState.SUPPORTED:
-                self._warned.pop(change.claim, None)
-            elif change.after == ClaimState.CONTRADICTED and self._warned_about(change.claim, evidence):
+                self.warnings.clear(change.claim)
+            elif change.after == ClaimState.CONTRADICTED and self.warnings.repeats(change.claim, evidence):
                 continue  # warned once already: a contradiction seen again is not news until resolved
             elif change.after == ClaimState.CONTRADICTED and self._not_placed_yet(change):
                 continue  # the part is not in its slot yet: the step is not done, not done wrong
             response = self.responder.on_change(change.claim, change.before, change.after, self.view())
             if response is not None:
                 if change.after == ClaimState.CONTRADICTED and self.config.warn_once:
-                    self._warned[change.claim] = t
-                if response.kind == "warning" and self._said_already(change.claim, responses, t):
+                    self.warnings.note(change.claim, t)
+                if response.kind == "warning" and self.warnings.said_already(change.claim, responses, t):
                     continue
                 responses.append(response)
         request = self._dwell_requests(t)
@@ -281,43 +261,6 @@ class ReasoningEngine:
         """``quiet_until_placed``: a claim turning contradicted that is a step not done yet rather
         than one done wrong (``SessionView.not_placed_yet``)."""
         return self.config.quiet_until_placed and self.view().not_placed_yet(change.claim)
-
-    def _warning_subject(self, claim: str) -> str:
-        """What a contradiction warning about ``claim`` says is wrong: the contradicted prerequisite
-        that blocks it ("Hold on: it does not look like the housing is on the fixture"), else the
-        claim itself (``Responder.on_change``)."""
-        verdict = self.verdicts.get(claim)
-        if verdict is not None and not verdict.admissible and verdict.blocking:
-            return verdict.blocking[0]
-        return claim
-
-    def _said_already(self, claim: str, responses: list[Response], t: float) -> bool:
-        """A warning that repeats one the operator hears on this frame or heard less than
-        ``rewarn_after_s`` ago, about the same problem: a claim blocked by its contradicted
-        prerequisite is warned about as that prerequisite, which its own warning has just named
-        (on the streams of seeds 1000-1009, 1800-1909 and 2000-2009, 9 of 13 "Hold on" warnings
-        followed a warning about the same prerequisite within 5 s, 5 of them on the same frame)."""
-        subject = self._warning_subject(claim)
-        if any(r.kind == "warning" and r.claim is not None and self._warning_subject(r.claim) == subject
-               for r in responses):  # fmt: skip
-            return True
-        warned = self._warned.get(subject)
-        return subject != claim and warned is not None and 0.0 <= t - warned < self.config.rewarn_after_s
-
-    def _warned_about(self, claim: str, evidence: Evidence) -> bool:
-        """Warned about since it was last supported, unless its part has been put in its slot again
-        since (``SlotArrivals``) and is in it now: a part put back wrong is news (in random_1607 of
-        the simulated cell the empty slot was warned about at the start, and the small gear later
-        put on the wrong shaft went unsaid); its slot read empty again is the same problem (a cover
-        just lowered and missed by the detector, random_1105)."""
-        warned = self._warned.get(claim)
-        if warned is None:
-            return False
-        if evidence.t_ns / 1e9 - warned < self.config.rewarn_after_s:
-            return True  # said a moment ago: a part read in and out of its slot is not news
-        seen = evidence.claims.get(claim)
-        in_slot = seen is not None and bool(seen.slot_occupied)
-        return not (in_slot and self.arrivals.arrived_since(claim, warned))
 
     def _debounced(self, verdict: Verdict) -> Verdict:
         """The verdict with the state the claim-state hysteresis lets through (``StateDebouncer``).
@@ -478,7 +421,7 @@ class ReasoningEngine:
                 "That is not a step of this build. Which part do you mean?", (), name
             )
         state = ClaimState.SUPPORTED if confirm else ClaimState.CONTRADICTED
-        self._warned.pop(claim, None)
+        self.warnings.clear(claim)
         snapshot = EvidenceSnapshot.of(t, self.scores.get(claim), self.evidence)
         change = self.memory.apply_label(claim, state, rho, t, snapshot, source=source)
         if change is not None:

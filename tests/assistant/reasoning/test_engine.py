@@ -654,7 +654,7 @@ def test_a_missing_prerequisite_is_warned_about_once_not_again_for_each_step_it_
     gear claims, blocked by it, are contradicted too on the same frame. The operator hears "Check
     this: it does not look like the type-5 housing is on the fixture" once, not a second "Hold on:
     it does not look like the type-5 housing is on the fixture. Place the housing first." as well
-    (``ReasoningEngine._said_already``); the blocked claims count as warned."""
+    (``WarningLog.said_already``); the blocked claims count as warned."""
     kb = gearbox()
     engine = ReasoningEngine(kb, ReasoningConfig.live() if preset == "live" else ReasoningConfig())
     claims = refuted(kb, "housing_placed") | refuted(kb, "small_gear_inserted")
