@@ -167,6 +167,9 @@ class ClaimStateEvent(ClaimVerdict, _ServerEvent):
     previous: ClaimStatus | None = None  # state before this update, None on the first verdict
     # what set this state: the verifier (vision), an operator label, a robot result
     source: Literal["vision", "operator", "robot", "initial"] | None = None
+    # the state the session's memory holds when it differs from the shown one: work done (verified
+    # or confirmed) that this frame does not show is shown insufficient and held supported
+    held: ClaimStatus | None = None
 
 
 class LatencyBreakdown(Strict):

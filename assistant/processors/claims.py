@@ -2,8 +2,9 @@
 
 A ``claim.state`` event goes out when the state the operator should be shown (``state_of``: the
 engine's ``shown_state``, by default the memory state) differs from the state the client was last
-told: on the first verdict of a claim (``previous`` is None), and whenever a
-verdict, an operator label or a robot result moves it. The same events are traced on
+told, or the state memory holds (``held``: work done that the frame does not show) changes: on the
+first verdict of a claim (``previous`` is None), and whenever a verdict, an operator label or a
+robot result moves either. The same events are traced on
 ``/reasoning/claims``, each with the ``source`` of the change (``vision``, ``operator``, ``robot``);
 the per-frame verdicts, changed or not, are the supervision recorder's.
 """
@@ -58,6 +59,7 @@ class ClaimBoard:
         self.events = events
         self.trace = trace
         self._shown: dict[str, str] = {}
+        self._held: dict[str, str | None] = {}  # claim -> the held state last told, when not the shown
 
     @property
     def shown(self) -> Mapping[str, str]:
@@ -67,10 +69,13 @@ class ClaimBoard:
     async def show(self, claim: str, verdict: Verdict | None, t_ns: int) -> bool:
         """Tell the client the claim's shown state if it differs from what it was told; True if sent."""
         state = self.state_of(claim).value
+        held = self.memory.state(claim).value
+        held = None if held == state else held
         previous = self._shown.get(claim)
-        if state == previous:
+        if state == previous and held == self._held.get(claim):
             return False
         self._shown[claim] = state
+        self._held[claim] = held
         step = self.kb.step_of_claim(claim)
         event = await self.events.emit(
             ClaimStateEvent,
@@ -78,10 +83,15 @@ class ClaimBoard:
             step=step.id if step is not None else None,
             previous=previous,
             source=shown_source(self.memory.record(claim).source),
+            held=held,
             **verdict_fields(verdict, state, claim),
         )
         self.trace.record(Topic.REASONING_CLAIMS, event, t_ns)
         return True
+
+    def _moved(self, claim: str) -> bool:
+        state, held = self.state_of(claim).value, self.memory.state(claim).value
+        return state != self._shown.get(claim) or (None if held == state else held) != self._held.get(claim)
 
     async def refresh(
         self, verdicts: Mapping[str, Verdict], t_ns: int, include: Iterable[str] = ()
@@ -92,11 +102,7 @@ class ClaimBoard:
         except those in ``include`` (the claim a label or result was about).
         """
         wanted = set(include)
-        moved = [
-            c
-            for c in self.kb.step_claims()
-            if (c in self._shown or c in wanted) and self.state_of(c).value != self._shown.get(c)
-        ]
+        moved = [c for c in self.kb.step_claims() if (c in self._shown or c in wanted) and self._moved(c)]
         for claim in moved:
             await self.show(claim, verdicts.get(claim), t_ns)
         return moved

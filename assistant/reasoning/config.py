@@ -181,6 +181,12 @@ class ReasoningConfig(_Config):
     # part is evidence, a hidden one is not: contradictions stay shown).
     shown: Literal["visual", "memory", "memory_in_view"] = "visual"
     hidden_role_score: float = Field(default=0.2, ge=0.0, le=1.0)
+    # A claim the operator confirmed that the verifier has not agreed with yet: done in memory (the
+    # step moves on, nothing asks again) and shown "label" supported, or "seen" as the frame shows
+    # it - supported once the debounced verdict is, insufficient before (the glasses say "done, not
+    # in view"; ``ClaimStateEvent.held``). A correction stays shown contradicted either way, and a
+    # robot's result is shown as it came (the robot's camera saw it).
+    confirmed_shown: Literal["label", "seen"] = "label"
     # Warn about a contradicted claim once until it is supported or labelled, or its part is put in
     # its slot again (no nagging when a released contradiction is seen again).
     warn_once: bool = False
@@ -245,7 +251,11 @@ class ReasoningConfig(_Config):
         of its part still sits on the target (random_2300 of the simulated cell: the inserted large
         gear read at 0.18, its look-alike on the table at 0.89, and the operator heard "it does not
         look like the large gear is fully inserted"; replayed, that false assertion goes and
-        nothing changes on 1000-1009, 1800-1809, 1900-1909, 2000-2009, 2100-2109 or 2200-2209). Tuned on seeds 100-104 with
+        nothing changes on 1000-1009, 1800-1809, 1900-1909, 2000-2009, 2100-2109 or 2200-2209); a
+        confirmation the frame does not show yet is shown insufficient, done in memory (agreement on
+        the replays of 1000 / 2000 / 2100 0.846 / 0.755 / 0.844 -> 0.845 / 0.788 / 0.852, not tuned
+        on 1800 / 1900 / 2200 0.832 / 0.836 / 0.826 -> 0.864 / 0.849 / 0.838, nothing else changed;
+        corrections shown the same way: 0.822 / 0.794 / 0.780, kept shown). Tuned on seeds 100-104 with
         ``evaluate live --rescore`` (figures in the evaluation report)."""
         return cls(
             verifier=VerifierConfig.live(),
@@ -257,6 +267,7 @@ class ReasoningConfig(_Config):
             shown="memory_in_view",
             hold_while_in_hand=True,
             hold_verified_in_slot=True,
+            confirmed_shown="seen",
             hysteresis=HysteresisConfig(
                 support_frames=3,
                 contradiction_frames=3,

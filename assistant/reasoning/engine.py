@@ -290,11 +290,22 @@ class ReasoningEngine:
 
     def shown_state(self, claim_id: str) -> ClaimState:
         """The claim state the operator is shown (``ReasoningConfig.shown``): an operator label until
-        the verifier has agreed with it; then with ``visual`` the current (filtered, debounced)
+        the verifier has agreed with it - a confirmation, with ``confirmed_shown`` "seen", only once
+        the debounced verdict supports it too (insufficient until then); then with ``visual`` the current (filtered, debounced)
         verdict, with ``memory`` the memory state, with ``memory_in_view`` the memory state while
         any role cue of the claim is in view and insufficient while all are hidden (work once done
         stays done in memory, but is not shown as seen when it cannot be seen)."""
         cfg = self.config
+        if (
+            cfg.verify_all_claims
+            and cfg.confirmed_shown == "seen"
+            and self.memory.label_held(claim_id)
+            and self.memory.state(claim_id) == ClaimState.SUPPORTED
+            and self.memory.record(claim_id).source == "confirmation"
+            and claim_id in self.verdicts
+        ):  # confirmed, not seen yet: done in memory, shown as the frame shows it (a robot saw its own)
+            seen = self.debouncer.shown(claim_id) == ClaimState.SUPPORTED
+            return ClaimState.SUPPORTED if seen else ClaimState.INSUFFICIENT
         if not cfg.verify_all_claims or cfg.shown == "memory" or self.memory.label_held(claim_id):
             return self.memory.state(claim_id)
         if self.memory.record(claim_id).source in _LABEL_SOURCES and claim_id not in self.verdicts:

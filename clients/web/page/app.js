@@ -76,11 +76,14 @@ function showClaim(event) {
   row.dataset.state = event.state;
   const cells = row.children;
   cells[0].textContent = event.claim;
-  cells[1].textContent = event.state;
+  // work done (verified or confirmed) that this frame does not show: say so, not just "insufficient"
+  const done = event.held === "supported" && event.state === "insufficient";
+  row.dataset.held = event.held || "";
+  cells[1].textContent = done ? "insufficient (done, not in view)" : event.state;
   cells[2].textContent = event.g_plus.toFixed(2);
   cells[3].textContent = event.g_minus.toFixed(2);
   cells[4].textContent = event.margin.toFixed(2);
-  if (event.state === "insufficient" && !state.pendingClaim) state.pendingClaim = event.claim;
+  if (event.state === "insufficient" && !done && !state.pendingClaim) state.pendingClaim = event.claim;
 }
 
 function onEvent(event) {

@@ -839,3 +839,29 @@ def test_verified_work_is_not_contradicted_while_a_faint_box_of_its_part_sits_on
             Evidence(t_ns=round(t * 1e9), image_size=(480, 360), detections=[housing, twin], claims=empty)
         )
     assert engine.shown_state("small_gear_inserted") == C
+
+
+@pytest.mark.parametrize("shown", ["seen", "label"])
+def test_a_confirmation_the_frame_does_not_show_is_done_but_shown_insufficient(shown: str) -> None:
+    """The operator confirms the small gear while the camera cannot tell (weak roles): memory holds
+    it supported and the step moves on either way; with ``confirmed_shown`` "seen" (the live point)
+    the operator is shown insufficient until the frame supports it too, with "label" supported."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb, ReasoningConfig.live().model_copy(update={"confirmed_shown": shown}))
+    claim = "small_gear_inserted"
+    engine.memory.apply_label("housing_placed", S, 1.0, 0.0)
+    weak = {claim: all_roles(kb, claim, 0.1, 0.5)}
+    t = 0.0
+    for _ in range(5):
+        t += 0.1
+        engine.on_evidence(evidence(t, weak))
+    engine.on_feedback(claim, "confirm", t)
+    for _ in range(5):
+        t += 0.1
+        engine.on_evidence(evidence(t, weak))
+    assert engine.memory.state(claim) == S and engine.snapshot().current_step == "S3"
+    assert engine.shown_state(claim) == (INS if shown == "seen" else S)
+    for _ in range(8):  # the camera sees it inserted: shown supported either way
+        t += 0.1
+        engine.on_evidence(evidence(t, holding(kb, claim)))
+    assert engine.shown_state(claim) == S

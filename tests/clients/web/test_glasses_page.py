@@ -155,6 +155,13 @@ def test_page_streams_camera_and_microphone_and_shows_transcript_and_response(
     wait.until(lambda d: _state(d).get("pendingClaim"))
     pending = _state(browser)["pendingClaim"]
     browser.find_element(By.ID, "confirm").click()
+    # ... and the page shows it done: seen (supported) or done but not shown by the frame yet
+    row = f'#claims tr[data-claim="{pending}"] td:nth-child(2)'
+    wait.until(
+        lambda d: (
+            d.find_element(By.CSS_SELECTOR, row).text in ("supported", "insufficient (done, not in view)")
+        )
+    )
 
     # A dropped connection: the page reconnects by itself and keeps streaming.
     browser.execute_script("window.inspectGlasses.drop();")
