@@ -187,6 +187,9 @@ class ReasoningConfig(_Config):
     # in view"; ``ClaimStateEvent.held``). A correction stays shown contradicted either way, and a
     # robot's result is shown as it came (the robot's camera saw it).
     confirmed_shown: Literal["label", "seen"] = "label"
+    # A visual contradiction of verified work counts only from this many frames in a row (1: at once;
+    # ``assistant.reasoning.holdback``)
+    regression_frames: int = Field(default=1, ge=1)
     # Warn about a contradicted claim once until it is supported or labelled, or its part is put in
     # its slot again (no nagging when a released contradiction is seen again).
     warn_once: bool = False
@@ -255,7 +258,12 @@ class ReasoningConfig(_Config):
         confirmation the frame does not show yet is shown insufficient, done in memory (agreement on
         the replays of 1000 / 2000 / 2100 0.846 / 0.755 / 0.844 -> 0.845 / 0.788 / 0.852, not tuned
         on 1800 / 1900 / 2200 0.832 / 0.836 / 0.826 -> 0.864 / 0.849 / 0.838, nothing else changed;
-        corrections shown the same way: 0.822 / 0.794 / 0.780, kept shown). Tuned on seeds 100-104 with
+        corrections shown the same way: 0.822 / 0.794 / 0.780, kept shown; on 2300 / 2400 / 2500,
+        looked at before, 0.853 / 0.833 / 0.839 -> 0.849 / 0.823 / 0.852); and verified work is
+        contradicted only after 8 contradicting frames in a row (``holdback``: in random_2500 a
+        hand hid the inserted small gear for 2.5 s and the operator heard it was not inserted;
+        replayed, that false assertion goes, and nothing changes on the eight other sets).
+        Tuned on seeds 100-104 with
         ``evaluate live --rescore`` (figures in the evaluation report)."""
         return cls(
             verifier=VerifierConfig.live(),
@@ -268,6 +276,7 @@ class ReasoningConfig(_Config):
             hold_while_in_hand=True,
             hold_verified_in_slot=True,
             confirmed_shown="seen",
+            regression_frames=8,
             hysteresis=HysteresisConfig(
                 support_frames=3,
                 contradiction_frames=3,

@@ -306,7 +306,8 @@ def test_live_an_empty_slot_is_work_not_done_yet_and_the_part_put_in_wrong_is_wa
     t = _frames(engine, t, 15, holding(kb, "housing_placed"))
     assert warnings(holding(kb, claim), True) == 0  # put right
     assert engine.memory.state(claim) == ClaimState.SUPPORTED
-    assert warnings(refuted(kb, claim), False) == 1  # taken out again: a regression is news
+    # taken out again: a regression is news (once it held ``regression_frames``, then the hysteresis)
+    assert warnings(refuted(kb, claim), False, n=20) == 1
 
     from protocols import Detection
 
@@ -820,7 +821,7 @@ def test_verified_work_is_not_contradicted_while_a_faint_box_of_its_part_sits_on
     }
     t, said = 0.0, []
     frames = [([housing, faint.model_copy(update={"confidence": 0.8}), twin], inserted)] * 10
-    frames += [([housing, faint, twin], empty)] * 10
+    frames += [([housing, faint, twin], empty)] * 20  # past ``regression_frames`` and the hysteresis
     for dets, claims in frames:
         t += 0.1
         update = engine.on_evidence(

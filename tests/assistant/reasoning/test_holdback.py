@@ -48,9 +48,9 @@ def _frame(slot_occupied: bool | None) -> Evidence:
     return Evidence(t_ns=1_000_000_000, claims={CLAIM: ev})
 
 
-def _holdback(hands: _Hands, supported_before: bool = False, **update: bool) -> VerdictHoldBack:
+def _holdback(hands: _Hands, supported_before: bool = False, **update: bool | int) -> VerdictHoldBack:
     kb = gearbox()
-    config = ReasoningConfig.live().model_copy(update=update)
+    config = ReasoningConfig.live().model_copy(update={"regression_frames": 1, **update})
     memory = Memory(kb)
     if supported_before:
         memory.apply_label(CLAIM, ClaimState.SUPPORTED, 1.0, 0.0)
@@ -94,3 +94,19 @@ def test_only_the_verifiers_own_contradiction_is_held_back() -> None:
     assert holdback.apply(blocked, _scores(0.7), _frame(False), 1.0) == blocked
     supported = _verdict(ClaimState.SUPPORTED, VerdictReason.SUPPORTED)
     assert holdback.apply(supported, _scores(0.7), _frame(False), 1.0) == supported
+
+
+def test_verified_work_is_contradicted_only_after_regression_frames_in_a_row() -> None:
+    """A hand over verified work reads its slot empty for a moment: the contradiction counts only
+    from the ``regression_frames``-th frame in a row; a frame that does not contradict restarts it,
+    and a claim never verified is contradicted at once."""
+    holdback = _holdback(_Hands(), supported_before=True, hold_while_in_hand=False, hold_verified_in_slot=False,
+                         regression_frames=4)  # fmt: skip
+    states = [holdback.apply(CONTRA, _scores(0.7), _frame(False), 1.0).state for _ in range(3)]
+    assert states == [ClaimState.INSUFFICIENT] * 3
+    weak = _verdict(ClaimState.INSUFFICIENT, VerdictReason.WEAK)
+    assert holdback.apply(weak, _scores(0.7), _frame(None), 1.0) == weak  # the count restarts
+    states = [holdback.apply(CONTRA, _scores(0.7), _frame(False), 1.0).state for _ in range(4)]
+    assert states == [ClaimState.INSUFFICIENT] * 3 + [ClaimState.CONTRADICTED]
+    fresh = _holdback(_Hands(), hold_while_in_hand=False, regression_frames=4)
+    assert fresh.apply(CONTRA, _scores(0.7), _frame(False), 1.0) == CONTRA
