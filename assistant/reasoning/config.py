@@ -259,7 +259,8 @@ class ReasoningConfig(_Config):
         the replays of 1000 / 2000 / 2100 0.846 / 0.755 / 0.844 -> 0.845 / 0.788 / 0.852, not tuned
         on 1800 / 1900 / 2200 0.832 / 0.836 / 0.826 -> 0.864 / 0.849 / 0.838, nothing else changed;
         corrections shown the same way: 0.822 / 0.794 / 0.780, kept shown; on 2300 / 2400 / 2500,
-        looked at before, 0.853 / 0.833 / 0.839 -> 0.849 / 0.823 / 0.852); and verified work is
+        looked at before, 0.853 / 0.833 / 0.839 -> 0.849 / 0.823 / 0.852, on 2600 streamed fresh
+        0.841 -> 0.825 with latency p50 1.6 -> 0.7 s); and verified work is
         contradicted only after 8 contradicting frames in a row (``holdback``: in random_2500 a
         hand hid the inserted small gear for 2.5 s and the operator heard it was not inserted;
         replayed, that false assertion goes, and nothing changes on the eight other sets).
