@@ -68,11 +68,9 @@ class ClaimBoard:
 
     async def show(self, claim: str, verdict: Verdict | None, t_ns: int) -> bool:
         """Tell the client the claim's shown state if it differs from what it was told; True if sent."""
-        state = self.state_of(claim).value
-        held = self.memory.state(claim).value
-        held = None if held == state else held
+        state, held = self._now(claim)
         previous = self._shown.get(claim)
-        if state == previous and held == self._held.get(claim):
+        if (state, held) == (previous, self._held.get(claim)):
             return False
         self._shown[claim] = state
         self._held[claim] = held
@@ -89,9 +87,13 @@ class ClaimBoard:
         self.trace.record(Topic.REASONING_CLAIMS, event, t_ns)
         return True
 
-    def _moved(self, claim: str) -> bool:
+    def _now(self, claim: str) -> tuple[str, str | None]:
+        """(shown state, held state when it differs from the shown one) of the claim now."""
         state, held = self.state_of(claim).value, self.memory.state(claim).value
-        return state != self._shown.get(claim) or (None if held == state else held) != self._held.get(claim)
+        return state, None if held == state else held
+
+    def _moved(self, claim: str) -> bool:
+        return self._now(claim) != (self._shown.get(claim), self._held.get(claim))
 
     async def refresh(
         self, verdicts: Mapping[str, Verdict], t_ns: int, include: Iterable[str] = ()

@@ -31,9 +31,10 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Mapping
 
+from kb import TaskKB
 from protocols import ClaimEvidence
 
-__all__ = ["SlotArrivals"]
+__all__ = ["SlotArrivals", "claim_slots"]
 
 
 class SlotArrivals:
@@ -95,3 +96,15 @@ class SlotArrivals:
         self._empty.clear()
         self._arrived.clear()
         self._seen_filled.clear()
+
+
+def claim_slots(kb: TaskKB) -> dict[str, str]:
+    """Claim -> its slot: the target and the part's look-alike family (twins' claims share it)."""
+    out = {}
+    for c in kb.claims:
+        part, target = c.entities.get("part"), c.entities.get("target")
+        if part is None:
+            continue
+        family = sorted({part, *kb.part(part).confusable_with})
+        out[c.id] = f"{target}:{','.join(family)}"
+    return out

@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Literal
 
-from assistant.reasoning.arrivals import SlotArrivals
+from assistant.reasoning.arrivals import SlotArrivals, claim_slots
 from assistant.reasoning.config import ReasoningConfig
 from assistant.reasoning.dialogue import DialogueMemory
 from assistant.reasoning.gate import ContextGate
@@ -116,14 +116,11 @@ class ReasoningEngine:
         self._pending_since: dict[str, float] = {}
         self._asked: set[str] = set()
         self._smoothed: set[str] = set()
-        self.arrivals = SlotArrivals(
-            slots=_slots(kb)
-        )  # which claim's part the operator has just put in place
+        self.arrivals = SlotArrivals(slots=claim_slots(kb))  # which claim's part was just put in place
         self.handling = HeldParts(kb, self.config.handling)  # which part is in the operator's hand
-        self.holdback = VerdictHoldBack(self.config, self.memory, self.handling)  # what a frame cannot settle
-        self.warnings = WarningLog(
-            self.config, self.arrivals, self.verdicts
-        )  # what the operator was warned about
+        # what a frame cannot settle, and what the operator has been warned about
+        self.holdback = VerdictHoldBack(self.config, self.memory, self.handling)
+        self.warnings = WarningLog(self.config, self.arrivals, self.verdicts)
         self.dialogue = DialogueMemory(kb, self.config, self.memory, self.arrivals)  # what was heard
         self.t0: float | None = t0  # session start; None = the first event's time
         self.t = t0 or 0.0
@@ -484,18 +481,6 @@ class ReasoningEngine:
         if responses:
             self._said(responses[-1])
         return FrameUpdate(t, self.proposal, MappingProxyType({}), tuple(changes), tuple(responses))
-
-
-def _slots(kb: TaskKB) -> dict[str, str]:
-    """Claim -> its slot: the target and the part's look-alike family (twins' claims share it)."""
-    out = {}
-    for c in kb.claims:
-        part, target = c.entities.get("part"), c.entities.get("target")
-        if part is None:
-            continue
-        family = sorted({part, *kb.part(part).confusable_with})
-        out[c.id] = f"{target}:{','.join(family)}"
-    return out
 
 
 def _with_scores(raw: ClaimScores, g_plus: float, g_minus: float) -> ClaimScores:

@@ -97,3 +97,13 @@ def test_an_arrival_after_the_words_began_does_not_hide_the_one_before() -> None
     assert b.latest(0.2, 6.0) is None
     with pytest.raises(ValueError, match="history"):
         SlotArrivals(history=0)
+
+
+def test_claim_slots_give_look_alike_claims_one_slot_and_each_position_its_own() -> None:
+    from assistant.reasoning.arrivals import claim_slots
+    from tests.assistant.reasoning.helpers import gearbox
+
+    slots = claim_slots(gearbox())
+    assert slots["small_gear_inserted"] == slots["small_gear_t8_inserted"]  # twins: one slot
+    assert slots["small_gear_inserted"] != slots["large_gear_inserted"]  # another shaft
+    assert slots["cover_seated"] == slots["cover_t6_seated"]
