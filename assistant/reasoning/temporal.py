@@ -22,10 +22,13 @@ hold a shown state until a new one has been decided on several consecutive frame
 from __future__ import annotations
 
 from collections.abc import Hashable
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from assistant.reasoning.states import ClaimState
+
+_T = TypeVar("_T", bound=Hashable)
 
 __all__ = [
     "PosteriorFilter",
@@ -164,7 +167,51 @@ class ScoreSmoother:
             self._state.pop(claim, None)
 
 
-class StateDebouncer:
+class _RunHysteresis(Generic[_T]):
+    """Per key, a shown value that moves to a new reading only after ``frames[reading]`` consecutive
+    frames read it; any other reading in between restarts the count. What both hysteresis classes
+    below share."""
+
+    def __init__(self, frames: dict[_T, int], initial: _T) -> None:
+        if min(frames.values()) < 1:
+            raise ValueError(f"frame counts must be >= 1, got {tuple(frames.values())}")
+        self.frames = frames
+        self._initial = initial
+        self._shown: dict[str, _T] = {}
+        self._candidate: dict[str, tuple[_T, int]] = {}
+
+    def _value(self, key: str) -> _T:
+        return self._shown.get(key, self._initial)
+
+    def _count(self, key: str, reading: _T) -> int:
+        """Count one frame towards ``reading`` (restarting the run when it changes); its length."""
+        cand, n = self._candidate.get(key, (reading, 0))
+        n = n + 1 if cand == reading else 1
+        self._candidate[key] = (reading, n)
+        return n
+
+    def _step(self, key: str, reading: _T) -> _T:
+        """The shown value after one frame that read ``reading``."""
+        shown = self._value(key)
+        if reading == shown:
+            self._candidate.pop(key, None)
+            return shown
+        if self._count(key, reading) >= self.frames[reading]:
+            self._shown[key] = reading
+            self._candidate.pop(key, None)
+            return reading
+        return shown
+
+    def reset(self, key: str | None = None) -> None:
+        if key is None:
+            self._shown.clear()
+            self._candidate.clear()
+        else:
+            self._shown.pop(key, None)
+            self._candidate.pop(key, None)
+
+
+class StateDebouncer(_RunHysteresis[ClaimState]):
     """Hysteresis on decided claim states: a new state is shown only after it held for N frames.
 
     Per claim, the shown state moves to a newly decided state only when that state has been decided
@@ -174,19 +221,15 @@ class StateDebouncer:
     """
 
     def __init__(self, support_frames: int, contradiction_frames: int, insufficient_frames: int) -> None:
-        counts = (support_frames, contradiction_frames, insufficient_frames)
-        if min(counts) < 1:
-            raise ValueError(f"frame counts must be >= 1, got {counts}")
-        self.frames = {
+        frames = {
             ClaimState.SUPPORTED: support_frames,
             ClaimState.CONTRADICTED: contradiction_frames,
             ClaimState.INSUFFICIENT: insufficient_frames,
         }
-        self._shown: dict[str, ClaimState] = {}
-        self._candidate: dict[str, tuple[ClaimState, int]] = {}
+        super().__init__(frames, ClaimState.INSUFFICIENT)
 
     def shown(self, claim: str) -> ClaimState:
-        return self._shown.get(claim, ClaimState.INSUFFICIENT)
+        return self._value(claim)
 
     def update(self, claim: str, decided: ClaimState, visual_support: bool = False) -> ClaimState:
         """The state to show after a frame decided ``decided``. ``visual_support``: the image showed
@@ -196,32 +239,12 @@ class StateDebouncer:
         after another."""
         shown = self.shown(claim)
         if visual_support and decided != ClaimState.SUPPORTED and shown == ClaimState.INSUFFICIENT:
-            cand, n = self._candidate.get(claim, (ClaimState.SUPPORTED, 0))
-            n = n + 1 if cand == ClaimState.SUPPORTED else 1
-            self._candidate[claim] = (ClaimState.SUPPORTED, n)
+            self._count(claim, ClaimState.SUPPORTED)
             return shown
-        if decided == shown:
-            self._candidate.pop(claim, None)
-            return shown
-        cand, n = self._candidate.get(claim, (decided, 0))
-        n = n + 1 if cand == decided else 1
-        if n >= self.frames[decided]:
-            self._shown[claim] = decided
-            self._candidate.pop(claim, None)
-            return decided
-        self._candidate[claim] = (decided, n)
-        return shown
-
-    def reset(self, claim: str | None = None) -> None:
-        if claim is None:
-            self._shown.clear()
-            self._candidate.clear()
-        else:
-            self._shown.pop(claim, None)
-            self._candidate.pop(claim, None)
+        return self._step(claim, decided)
 
 
-class SwitchHysteresis:
+class SwitchHysteresis(_RunHysteresis[bool]):
     """Hysteresis on a per-claim yes/no reading: it turns on after ``on_frames`` consecutive frames
     read yes and off after ``off_frames`` read no; 1 and 1 follow the reading frame by frame.
 
@@ -232,35 +255,14 @@ class SwitchHysteresis:
     """
 
     def __init__(self, on_frames: int, off_frames: int) -> None:
-        if min(on_frames, off_frames) < 1:
-            raise ValueError(f"frame counts must be >= 1, got {(on_frames, off_frames)}")
-        self.frames = {True: on_frames, False: off_frames}
-        self._value: dict[str, bool] = {}
-        self._run: dict[str, int] = {}
+        super().__init__({True: on_frames, False: off_frames}, False)
 
     def value(self, key: str) -> bool:
-        return self._value.get(key, False)
+        return self._value(key)
 
     def update(self, key: str, reading: bool) -> bool:
         """The switch after one frame that read ``reading``."""
-        if reading == self.value(key):
-            self._run.pop(key, None)
-            return reading
-        n = self._run.get(key, 0) + 1
-        if n >= self.frames[reading]:
-            self._value[key] = reading
-            self._run.pop(key, None)
-            return reading
-        self._run[key] = n
-        return not reading
-
-    def reset(self, key: str | None = None) -> None:
-        if key is None:
-            self._value.clear()
-            self._run.clear()
-        else:
-            self._value.pop(key, None)
-            self._run.pop(key, None)
+        return self._step(key, reading)
 
 
 class StepHysteresis:
