@@ -319,7 +319,7 @@ class PerceptionPipeline:
             ev = claim_role_evidence(
                 self.kb, cid, seen, slot_near_target=near, absence=self._absence(cid, seen, occupied, t_ns),
                 reliability=self.reliability, anchor=anchor, target_full=self.config.target_full,
-                in_other_slot=None if places is None else places.judge(cid, geometry),
+                slot_place=None if places is None else places.judge(cid, geometry),
             )  # fmt: skip
             claim_ev[cid] = ev.model_copy(update={"slot_occupied": occupied})
         occlusion = len(hidden) / len(tracks) if tracks else 0.0

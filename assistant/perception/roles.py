@@ -55,10 +55,10 @@ beside the housing, read as the other twin, says nothing about a gear hidden in 
 claim's own part beside it is observed out of its slot. The detector's own shares are too unsure
 for that (replayed, it lost agreement and changed no false assertion).
 
-Another slot (``in_other_slot`` given, from the camera pose: ``slot_geometry.py``): the slot
+Another slot (``slot_place`` given, from the camera pose: ``slot_geometry.py``): the slot
 detection lies on its target but in another of the target's slots (a small gear on the large
-gear's shaft): its relation roles are observed against the claim (support 0, score as above). The
-boxes alone cannot see it - the gear's box lies inside the housing's either way.
+gear's shaft): its relation roles are observed against the claim (support 0, score as above); the
+boxes cannot see it. Undecided (no allowed yaw says which slot): they are unobserved.
 
 Absence (``absence`` given, claims with a target): a target seen (confidence >=
 ``Absence.min_target``, default ``ABSENCE_MIN_TARGET``) with no detection of the part's family
@@ -122,6 +122,7 @@ import numpy as np
 from assistant.perception.identity_reliability import IdentityReliability
 from assistant.perception.metrics import box_iou
 from assistant.perception.scene_graph import relation_scores
+from assistant.perception.slot_geometry import SlotPlace
 from kb import TaskKB
 from protocols import ClaimEvidence, Detection, RoleEvidence, TrackState
 
@@ -376,13 +377,13 @@ def claim_role_evidence(
     reliability: IdentityReliability | None = None,
     anchor: tuple[float, float] | None = None,
     target_full: float = TARGET_FULL,
-    in_other_slot: Callable[[tuple[float, float, float, float]], bool] | None = None,
+    slot_place: Callable[[tuple[float, float, float, float]], SlotPlace | None] | None = None,
 ) -> ClaimEvidence:
     """Role evidence for every role of one claim; ``reliability`` shrinks the identity shares of a
     look-alike family the detector cannot tell apart (``identity_reliability``); a target detected
     from ``target_full`` on counts as surely seen (module docstring: the target's confidence);
-    ``in_other_slot`` says from the camera pose whether a box on the target lies in another of its
-    slots (module docstring: another slot)."""
+    ``slot_place`` says from the camera pose which of the target's slots a box on it lies in
+    (module docstring: another slot)."""
     claim = kb.claim(claim_id)
     part = claim.entities.get("part")
     target = claim.entities.get("target")
@@ -395,13 +396,12 @@ def claim_role_evidence(
     slot = _slot(detections, family, tgt, origin) if slot_near_target else _best(detections, family)
     rel = relation_scores(slot.box, tgt.box) if slot is not None and tgt is not None else None
     far = slot_near_target and slot is not None and tgt is not None and not _on_target(slot.box, tgt.box)
-    misplaced = (
-        in_other_slot is not None
-        and slot is not None
-        and tgt is not None
-        and not far
-        and in_other_slot(slot.box)
+    place = (
+        slot_place(slot.box)
+        if slot_place is not None and slot is not None and tgt is not None and not far
+        else None
     )
+    misplaced = place == "other"
     if (
         absence is not None
         and not absence.recent
@@ -449,7 +449,7 @@ def claim_role_evidence(
             roles[role] = _state_capped(_clip(conf), at_origin, state, far)
         elif cue == "presence" or target is None:
             roles[role] = RoleEvidence(score=_clip(conf), support=_clip(slot.confidence))
-        elif tgt is None or rel is None:
+        elif tgt is None or rel is None or place == "undecided":
             roles[role] = _UNOBSERVED
         else:
             belief = rel["gap"] if cue == "gap" else rel[cue]

@@ -27,12 +27,26 @@ inserted on its own (0 of 4,360 for the large gear). A rule by angle alone (more
 from its slot around the origin) caught the wrong-shaft frames too, but also 2-4 % of the inserted ones on 1600-1609 and
 1000-1009: boxes that were not of the gear in the housing (they cast 16-26 cm from the origin),
 hence the reach.
+
+*Undecided* (``place``): the same rule the other way round says a part is in its *own* slot (within
+reach of it, nearer it than every other slot for every allowed yaw); a part that neither rule
+places but that lies within reach of a slot under some yaw, allowed or not (as far from the origin
+as a slot, give or take ``reach_m``), is undecided - the frame cannot tell which shaft it is on - and
+``roles.py`` leaves the claim's relation roles unobserved for that frame instead of reading them
+from the boxes, which cannot tell either. Why: in the unseen stream random_2604 the operator had
+turned the workpiece 57.5 degrees, beyond the tolerance; the small gear on the large gear's shaft
+was undecided on 56 of its 63 wrong-shaft frames, read as inserted from its boxes, and the operator
+heard "Step 2 (insert the small gear) is done (verified)". On the recorded detections of the
+streams of seeds 2500-2509 and 2600-2609, 263 of 4,701 frames with the small gear inserted on its
+own shaft are undecided and 11 of 2,214 for the large gear; a
+verified claim is held through such frames (``VerdictHoldBack``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Literal
 
 import numpy as np
 
@@ -40,9 +54,11 @@ from assistant.perception.geometry import quat_to_matrix
 from kb import TaskKB
 from protocols import CameraGeometry
 
-__all__ = ["SlotPlaces", "cast_to_height"]
+__all__ = ["SlotPlace", "SlotPlaces", "cast_to_height"]
 
 Box = tuple[float, float, float, float]
+# where a part on its target sits: its own slot, another one, or near a slot but not told which
+SlotPlace = Literal["own", "other", "undecided"]
 
 
 def cast_to_height(geometry: CameraGeometry, pixel: tuple[float, float], height: float) -> np.ndarray | None:
@@ -100,30 +116,42 @@ class SlotPlaces:
         """The claims whose part can be told to be in another slot."""
         return tuple(self._slots)
 
-    def judge(self, claim_id: str, geometry: CameraGeometry) -> Callable[[Box], bool] | None:
-        """The claim's another-slot test for one frame's camera, or None when nothing can be told
-        (no other slot on its target, no pose): what ``roles.claim_role_evidence`` takes."""
+    def judge(self, claim_id: str, geometry: CameraGeometry) -> Callable[[Box], SlotPlace | None] | None:
+        """The claim's slot test for one frame's camera, or None when nothing can be told (no other
+        slot on its target, no pose): what ``roles.claim_role_evidence`` takes."""
         if claim_id not in self._slots or geometry.pose is None or geometry.intrinsics is None:
             return None
-        return lambda box: self.in_other_slot(claim_id, box, geometry)
+        return lambda box: self.place(claim_id, box, geometry)
 
     def in_other_slot(self, claim_id: str, box: Box, geometry: CameraGeometry) -> bool:
         """Whether the part whose box this is sits in another slot of its target (module docstring)."""
+        return self.place(claim_id, box, geometry) == "other"
+
+    def place(self, claim_id: str, box: Box, geometry: CameraGeometry) -> SlotPlace | None:
+        """Where the part whose box this is sits on its target (module docstring: another slot,
+        undecided); None when the box cannot be cast or lies beyond reach of every slot."""
         slots = self._slots.get(claim_id)
         if slots is None:
-            return False
+            return None
         height, own_at, others_at = slots
         centre = ((box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0)
         point = cast_to_height(geometry, centre, float(self.origin[2]) + height)
         if point is None:
-            return False
+            return None
         p = point[:2] - self.origin[:2]
-        d_own = np.linalg.norm(own_at - p, axis=1)
-        for other_at in others_at:
-            d_other = np.linalg.norm(other_at - p, axis=1)
+        d_own = np.linalg.norm(own_at - p, axis=1)  # (Y,): under every allowed yaw
+        d_others = [np.linalg.norm(other_at - p, axis=1) for other_at in others_at]
+        for d_other in d_others:
             if d_other.min() <= self.reach_m and bool(np.all(d_other < d_own)):
-                return True
-        return False
+                return "other"
+        if d_own.min() <= self.reach_m and all(bool(np.all(d_own < d)) for d in d_others):
+            return "own"
+        # near a slot for some yaw, allowed or not: as far from the origin as a slot, within reach
+        radius = float(np.linalg.norm(p))
+        rings = [float(np.linalg.norm(own_at[0])), *(float(np.linalg.norm(o[0])) for o in others_at)]
+        if min(abs(radius - r) for r in rings) <= self.reach_m:
+            return "undecided"
+        return None
 
 
 def _unique(points: list[np.ndarray]) -> list[np.ndarray]:

@@ -272,7 +272,7 @@ def _evidence_source(
                     slot_near_target=near,
                     reliability=reliability,
                     target_full=full,
-                    in_other_slot=None if places is None else places.judge(c.id, ev.geometry),
+                    slot_place=None if places is None else places.judge(c.id, ev.geometry),
                 )
                 for c in kb.claims
             }

@@ -276,6 +276,29 @@ def test_a_posed_camera_sees_a_gear_on_the_wrong_shaft_that_the_boxes_read_as_in
     assert read["inserted", "posed"].support > 0.5 and read["inserted", "posed"] == read["inserted", "blind"]
 
 
+def test_a_gear_on_a_workpiece_turned_beyond_the_tolerance_is_not_read_inserted_from_its_boxes() -> None:
+    """Rendered with the workpiece turned 60 degrees (the fixture's tolerance is 45), the small gear
+    on the large gear's shaft cannot be placed on either shaft from the pose: its relation roles are
+    unobserved instead of read as inserted from the boxes (``slot_geometry.py``: undecided); the
+    boxes alone would support it."""
+    cfg = PerceptionConfig(slot_identity=False)
+    posed = PerceptionPipeline(KB, cfg)
+    blind = PerceptionPipeline(
+        KB, cfg.model_copy(update={"slot_yaw_tolerance_deg": None}), detector=posed.detector
+    )
+    claim = "small_gear_inserted"
+    res = render({"housing_t5": "placed", "small_gear_t2": "wrong_slot"}, 20.0, 60.0, workpiece_yaw=60.0)
+    geo = KnownPoseProvider()
+    geo.set_pose(res.pose, res.intrinsics)
+    read = {}
+    for name, pipe in (("posed", posed), ("blind", blind)):
+        pipe.reset()
+        ev = pipe.process(res.rgb, t_ns=0, geometry=geo.estimate(res.rgb, 0), claims=[claim])
+        read[name] = ev.role(claim, "insertion")
+    assert read["blind"].support > 0.5 and read["blind"].score > 0.2  # boxes: inside, as if inserted
+    assert read["posed"].score == 0.0
+
+
 def test_a_target_kept_along_its_track_serves_the_claims_measured_against_it_only() -> None:
     """With presence kept along tracks, a housing read 0.9 and then 0.25 still shows the large
     gear's slot empty (the claims measured against the housing), while the housing's own claim and

@@ -358,3 +358,22 @@ def test_a_fragment_box_of_the_target_does_not_move_the_slot_out_of_it() -> None
     beside = Detection(label="housing_t6", class_id=1, box=(200, 100, 320, 170), confidence=0.99)
     far = claim_role_evidence(KB, "large_gear_inserted", [beside, HOUSING, gear], slot_near_target=True)
     assert far.roles["insertion"].support < whole.roles["insertion"].support
+
+
+@pytest.mark.parametrize("place", ["own", "other", "undecided", None])
+def test_the_slot_place_from_the_camera_pose_decides_the_relation_roles(place) -> None:
+    """Another slot observes the relation roles against the claim; undecided (the allowed workpiece
+    yaws cannot say which shaft) leaves them unobserved - the boxes cannot tell either - and keeps
+    the identity roles; own slot or no answer leaves the boxes' reading."""
+    dets = [HOUSING, _gear("large_gear_t3", (150, 110, 200, 140), 0.9)]
+    boxes = claim_role_evidence(KB, "large_gear_inserted", dets)
+    ev = claim_role_evidence(KB, "large_gear_inserted", dets, slot_place=lambda _box: place)
+    ident = "identity_disambiguation"
+    assert ev.roles[ident] == boxes.roles[ident]
+    for role in ("insertion", "containment", "slot_relation"):
+        if place == "other":
+            assert ev.roles[role].support == 0.0 and ev.roles[role].score == boxes.roles[role].score > 0.5
+        elif place == "undecided":
+            assert ev.roles[role].score == 0.0
+        else:
+            assert ev.roles[role] == boxes.roles[role] and boxes.roles[role].support > 0.5

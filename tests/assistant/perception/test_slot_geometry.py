@@ -66,3 +66,25 @@ def test_a_part_the_allowed_yaws_cannot_place_or_far_from_every_slot_is_not_misp
     assert not strict.in_other_slot(SMALL, _box_at(_turned((0.027, 0.0), 0.0, 0.026)), DOWN)
     with pytest.raises(ValueError):
         SlotPlaces(KB, (0.0, 0.0, 0.0), reach_m=0.0)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 30.0, -30.0])
+def test_a_gear_within_the_allowed_yaws_is_placed_on_its_own_shaft_or_the_other(yaw: float) -> None:
+    places = SlotPlaces(KB, (0.0, 0.0, 0.0))
+    own, other = _turned((-0.030, 0.0), yaw, 0.026), _turned((0.027, 0.0), yaw, 0.026)
+    assert places.place(SMALL, _box_at(own), DOWN) == "own"
+    assert places.place(SMALL, _box_at(other), DOWN) == "other"
+    assert places.place(LARGE, _box_at(_turned((0.027, 0.0), yaw, 0.025)), DOWN) == "own"
+
+
+@pytest.mark.parametrize("yaw", [60.0, -60.0, 90.0, 120.0])
+def test_a_gear_on_a_workpiece_turned_beyond_the_tolerance_is_undecided_on_either_shaft(yaw: float) -> None:
+    """Turned 60 degrees or more, either shaft is where the other one could be for some allowed yaw
+    (within 45 degrees): neither own nor other, but near a slot - undecided, not "own"."""
+    places = SlotPlaces(KB, (0.0, 0.0, 0.0))
+    for xy in ((-0.030, 0.0), (0.027, 0.0)):
+        assert places.place(SMALL, _box_at(_turned(xy, yaw, 0.026)), DOWN) == "undecided"
+        assert not places.in_other_slot(SMALL, _box_at(_turned(xy, yaw, 0.026)), DOWN)
+    assert places.place(SMALL, _box_at((0.20, 0.0, 0.026)), DOWN) is None  # off the housing
+    assert places.place("cover_seated", (0, 0, 10, 10), DOWN) is None  # no other slot on its target
+    assert places.judge(SMALL, CameraGeometry()) is None  # no pose: nothing said
