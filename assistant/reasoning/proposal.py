@@ -11,7 +11,11 @@ Each expert scores every step of the KB with a logit l_{t,x}(s):
   empty index or a frame without embedding gives 0 for every step (uniform after the softmax);
 * **continuity** — ``continuity_bonus`` for the previous top step;
 * **procedural** — ``procedural_bonus`` for the first step in KB order whose claims are not all
-  supported.
+  supported; once every step is (the workpiece assembled), for the last step, and retrieval scores
+  every step 0 (no step is being worked on, so where a frame like this one was seen says nothing).
+  Our choice where the paper is silent: with nothing open, the rules score every step alike and
+  the proposal followed retrieval - in the replayed stream random_2602 it went from the finished
+  step 4 back to step 1 two seconds after "All 4 steps are done".
 
 The gate (``gate.py``) weights the experts from context, P_t = softmax over steps, TopK keeps
 ``top_k`` steps, and ``expand`` returns their claims plus the counterfactual claims those need for
@@ -144,6 +148,9 @@ class StepProposer:
         n = len(self.step_ids)
         logits = np.zeros((len(EXPERTS), n))
         first_open = memory.first_open_step()
+        done = first_open is None
+        if done and self.step_ids:
+            first_open = self.step_ids[-1]  # all done: the assembly stays at its last step
         for j, sid in enumerate(self.step_ids):
             claims = self.kb.step(sid).claims
             open_frac = sum(memory.state(c) != ClaimState.SUPPORTED for c in claims) / len(claims)
@@ -154,7 +161,7 @@ class StepProposer:
                 + cfg.rules_evidence * ev * open_frac
                 - cfg.rules_done * (1.0 - open_frac)
             )
-            logits[1, j] = cfg.retrieval_scale * similarities.get(sid, 0.0)
+            logits[1, j] = 0.0 if done else cfg.retrieval_scale * similarities.get(sid, 0.0)
             logits[2, j] = cfg.continuity_bonus if sid == self.previous else 0.0
             logits[3, j] = cfg.procedural_bonus if sid == first_open else 0.0
         return logits

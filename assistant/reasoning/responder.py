@@ -98,6 +98,12 @@ class Responder:
             text += f" I need {hint}."
         return self._finish(Response(text, "confirm_request", grounded_on=(claim,), claim=claim), view)
 
+    def all_done(self, view: SessionView, intent: str | None = None) -> Response:
+        """A bare confirmation once every step is done: nothing is left to label, so say so."""
+        claims = tuple(self.kb.step_claims())
+        text = f"Thanks. {self.words.all_done(view.memory)}"
+        return Response(text, "answer", intent, claims, claims)
+
     def acknowledge(
         self, claim: str, state: ClaimState, view: SessionView, intent: str | None = None
     ) -> Response:

@@ -866,3 +866,38 @@ def test_a_confirmation_the_frame_does_not_show_is_done_but_shown_insufficient(s
         t += 0.1
         engine.on_evidence(evidence(t, holding(kb, claim)))
     assert engine.shown_state(claim) == S
+
+
+def _all_done(t: float = 0.0) -> ReasoningEngine:
+    """The gearbox with every step done, a step-1 frame remembered for retrieval."""
+    kb = gearbox()
+    engine = ReasoningEngine(kb)
+    engine.on_evidence(evidence(t, holding(kb, "housing_placed"), embedding=[1.0, 0.0]))
+    for cid in kb.step_claims():
+        engine.memory.apply_label(cid, S, 1.0, t)
+    assert engine.memory.first_open_step() is None
+    return engine
+
+
+def test_a_finished_assembly_stays_at_its_last_step_whatever_retrieval_says() -> None:
+    """With nothing open the rules score every step alike; a frame that looks like step 1's must
+    not send the proposal back to step 1 (proposal.py: procedural expert)."""
+    engine = _all_done()
+    steps = []
+    for i in range(1, 30):
+        engine.on_evidence(evidence(i * 0.1, {}, embedding=[1.0, 0.0]))
+        steps.append(engine.proposal.steps[0])
+    assert set(steps[-20:]) == {engine.kb.step_order()[-1]}
+
+
+def test_a_bare_confirmation_after_the_last_step_says_all_is_done() -> None:
+    engine = _all_done()
+    intent, response = say(engine, "Yes, it is.", 1.0)
+    assert intent.name == "confirm" and intent.slots.claim is None and not response.clarify
+    assert response.text == "Thanks. All 4 steps are done."
+    assert set(response.asserted) == set(engine.kb.step_claims())
+    # the correct button long after anything was said: which part is wrong may be any of them
+    response = engine.on_feedback(None, "correct", 20.0)
+    assert response.clarify and response.text == "Which part do you mean?"
+    assert set(response.options) == {engine.kb.claim(c).entities["part"] for c in engine.kb.step_claims()}
+    assert engine.memory.first_open_step() is None  # nothing was labelled
