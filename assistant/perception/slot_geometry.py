@@ -38,8 +38,9 @@ turned the workpiece 57.5 degrees, beyond the tolerance; the small gear on the l
 was undecided on 56 of its 63 wrong-shaft frames, read as inserted from its boxes, and the operator
 heard "Step 2 (insert the small gear) is done (verified)". On the recorded detections of the
 streams of seeds 2500-2509 and 2600-2609, 263 of 4,701 frames with the small gear inserted on its
-own shaft are undecided and 11 of 2,214 for the large gear; a
-verified claim is held through such frames (``VerdictHoldBack``).
+own shaft are undecided and 11 of 2,214 for the large gear; a verified claim is held through such
+frames (``VerdictHoldBack``). Replayed with perception re-run, 2600-2609 lost that false support
+and changed nothing else; 1000, 2000, 2100, 2400, 2500 and 2700 changed by at most 0.0002.
 """
 
 from __future__ import annotations

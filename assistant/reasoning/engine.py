@@ -419,10 +419,11 @@ class ReasoningEngine:
             return self.responder.clarify(
                 f"The {self.kb.part(part).name} is not part of this build. Which part do you mean?", (), name
             )
-        if claim is None and confirm and self.memory.first_open_step() is None:
+        finished = self.memory.first_open_step() is None
+        if claim is None and confirm and finished:
             return self.responder.all_done(self.view(), name)  # nothing left to confirm
         if claim is None:
-            among = self.pending() or (self.kb.step_claims() if self.memory.first_open_step() is None else ())
+            among = self.pending() or (self.kb.step_claims() if finished else ())
             options = tuple(p for c in among if (p := self.kb.claim(c).entities.get("part")) is not None)
             return self.responder.clarify("Which part do you mean?", options, name)
         if not self.memory.tracks(claim):

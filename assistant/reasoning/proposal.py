@@ -149,8 +149,8 @@ class StepProposer:
         logits = np.zeros((len(EXPERTS), n))
         first_open = memory.first_open_step()
         done = first_open is None
-        if done and self.step_ids:
-            first_open = self.step_ids[-1]  # all done: the assembly stays at its last step
+        # the step the procedural expert points at; all done: the assembly stays at its last step
+        procedural = self.step_ids[-1] if done and self.step_ids else first_open
         for j, sid in enumerate(self.step_ids):
             claims = self.kb.step(sid).claims
             open_frac = sum(memory.state(c) != ClaimState.SUPPORTED for c in claims) / len(claims)
@@ -163,7 +163,7 @@ class StepProposer:
             )
             logits[1, j] = 0.0 if done else cfg.retrieval_scale * similarities.get(sid, 0.0)
             logits[2, j] = cfg.continuity_bonus if sid == self.previous else 0.0
-            logits[3, j] = cfg.procedural_bonus if sid == first_open else 0.0
+            logits[3, j] = cfg.procedural_bonus if sid == procedural else 0.0
         return logits
 
     def context(
