@@ -101,6 +101,7 @@ class SlotPlaces:
         turns = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], 1)
         # claim -> (its slot's height, its slot under every allowed yaw (Y, 2), the other slots so)
         self._slots: dict[str, tuple[float, np.ndarray, list[np.ndarray]]] = {}
+        self._rings: dict[str, list[float]] = {}  # claim -> how far from the origin its target's slots lie
         slotted = [c for c in kb.claims if c.slot is not None and c.entities.get("target")]
         for c in slotted:
             own = np.asarray(c.slot, dtype=float)
@@ -111,7 +112,9 @@ class SlotPlaces:
                 and np.linalg.norm(np.subtract(o.slot, c.slot)[:2]) > 2 * reach_m
             ]
             if others:
-                self._slots[c.id] = (float(own[2]), turns @ own[:2], [turns @ o[:2] for o in _unique(others)])
+                others = _unique(others)
+                self._slots[c.id] = (float(own[2]), turns @ own[:2], [turns @ o[:2] for o in others])
+                self._rings[c.id] = [float(np.linalg.norm(xy[:2])) for xy in (own, *others)]
 
     def claims(self) -> tuple[str, ...]:
         """The claims whose part can be told to be in another slot."""
@@ -149,8 +152,7 @@ class SlotPlaces:
             return "own"
         # near a slot for some yaw, allowed or not: as far from the origin as a slot, within reach
         radius = float(np.linalg.norm(p))
-        rings = [float(np.linalg.norm(own_at[0])), *(float(np.linalg.norm(o[0])) for o in others_at)]
-        if min(abs(radius - r) for r in rings) <= self.reach_m:
+        if min(abs(radius - r) for r in self._rings[claim_id]) <= self.reach_m:
             return "undecided"
         return None
 

@@ -421,7 +421,7 @@ class ReasoningEngine:
             )
         finished = self.memory.first_open_step() is None
         if claim is None and confirm and finished:
-            return self.responder.all_done(self.view(), name)  # nothing left to confirm
+            return self.responder.all_done(self.view(), name, thanks=True)  # nothing left to confirm
         if claim is None:
             among = self.pending() or (self.kb.step_claims() if finished else ())
             options = tuple(p for c in among if (p := self.kb.claim(c).entities.get("part")) is not None)

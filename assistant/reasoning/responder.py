@@ -98,11 +98,12 @@ class Responder:
             text += f" I need {hint}."
         return self._finish(Response(text, "confirm_request", grounded_on=(claim,), claim=claim), view)
 
-    def all_done(self, view: SessionView, intent: str | None = None) -> Response:
-        """A bare confirmation once every step is done: nothing is left to label, so say so."""
+    def all_done(self, view: SessionView, intent: str | None = None, *, thanks: bool = False) -> Response:
+        """Every step is done (it asserts every step claim); ``thanks`` for a bare confirmation
+        then, which has nothing left to label."""
         claims = tuple(self.kb.step_claims())
-        text = f"Thanks. {self.words.all_done(view.memory)}"
-        return Response(text, "answer", intent, claims, claims)
+        text = self.words.all_done(view.memory)
+        return Response(f"Thanks. {text}" if thanks else text, "answer", intent, claims, claims)
 
     def acknowledge(
         self, claim: str, state: ClaimState, view: SessionView, intent: str | None = None
@@ -285,8 +286,7 @@ class Responder:
         w, memory = self.words, view.memory
         sid = memory.first_open_step()
         if sid is None:
-            claims = tuple(self.kb.step_claims())
-            return Response(w.all_done(memory), "answer", grounded_on=claims, asserted=claims)
+            return self.all_done(view)
         step = self.kb.step(sid)
         pre_claims = tuple(c for p in step.preconditions for c in self.kb.step(p).claims)
         # a claim contradicted only because its part is not in place yet is the step itself, not a fix
@@ -306,8 +306,7 @@ class Responder:
         w, memory = self.words, view.memory
         sid = view.current_step()
         if sid is None:
-            claims = tuple(self.kb.step_claims())
-            return Response(w.all_done(memory), "answer", grounded_on=claims, asserted=claims)
+            return self.all_done(view)
         step = self.kb.step(sid)
         parts = [f"You are on step {w.step_number(sid)} of {len(self.kb.steps)}: {step.name}."]
         asserted: list[str] = []
